@@ -1,0 +1,50 @@
+"""Warp kernels and ``@wp.func`` helpers of warp_ep: device-agnostic, no I/O, no warp_ep imports.
+
+Installed as ``warp_ep.kernels`` (the source lives in the top-level ``kernels/`` folder). One
+source serves both precisions: every module is a factory taking the scalar type, and
+:func:`get_kernels` assembles and caches one namespace per precision.
+
+Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
+(Eq. 4-6), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
+(EP schedule and ramp, Eq. 8, integrators, recorder), ``planning`` (Eq. 1-3).
+"""
+
+
+from functools import lru_cache
+from types import SimpleNamespace
+
+import warp as wp
+
+from .dynamics import make_dynamics
+from .kinematics import make_kinematics
+from .planning import make_planning
+from .spatial import make_spatial, make_types
+from .springs import JOINT, MUSCLE, make_springs
+from .statics import make_statics
+from .step import (DIVERGED, FALLEN, RK4, RUNNING, SEMI_IMPLICIT_EULER, SETTLED, STATUS_NAMES,
+                   make_step)
+from .structs import make_structs
+
+PRECISIONS = {"float32": wp.float32, "float64": wp.float64}
+
+
+@lru_cache(maxsize=None)
+def get_kernels(precision: str = "float32") -> SimpleNamespace:
+    """All kernels, funcs, structs and types for ``precision`` ("float32" or "float64")."""
+    scalar = PRECISIONS[precision]
+    types = make_types(scalar)
+    spatial = make_spatial(types)
+    structs = make_structs(types)
+    kin = make_kinematics(types, spatial, structs)
+    springs = make_springs(types, spatial, structs, kin)
+    dyn = make_dynamics(types, spatial, structs, kin, springs)
+    statics = make_statics(types, spatial, structs, kin, springs)
+    step = make_step(types, spatial, structs, kin, dyn)
+    planning = make_planning(types, spatial, structs, kin, statics)
+    return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
+                           kinematics=kin, springs=springs, dynamics=dyn, statics=statics,
+                           step=step, planning=planning)
+
+
+__all__ = ["get_kernels", "PRECISIONS", "RUNNING", "SETTLED", "DIVERGED", "FALLEN",
+           "STATUS_NAMES", "SEMI_IMPLICIT_EULER", "RK4", "MUSCLE", "JOINT"]

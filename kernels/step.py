@@ -1,0 +1,207 @@
+"""The simulation kernel: one thread per instance advances it many time steps per launch.
+
+Per step: set the springs' rest lengths from the EP schedule (paper Eq. 8 ramp), compute
+``qdd`` by the ABA, integrate (semi-implicit Euler or RK4), check for divergence, switch to the
+next EP once ``||q - q_EP|| < tol`` (paper §III-A), and record every ``every``-th step.
+
+Rest-length ramp (Eq. 8): during the ``r``-th step (r = 0, 1, ...) after EP ``e`` was set,
+``l_r = l_from + (l_EP,e - l_from) * min((r + 1) / T_e, 1)``, where ``l_from`` is the rest length
+in force when EP ``e`` was set. RK4 holds the rest lengths fixed within a step, as MuJoCo does
+when ``tendon_lengthspring`` is updated between steps.
+
+An instance whose state becomes non-finite or faster than ``max_speed`` is flagged DIVERGED and
+stops; threads never share data, so it cannot affect any other instance.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+RUNNING = 0
+SETTLED = 1
+DIVERGED = 2
+FALLEN = 3
+STATUS_NAMES = {RUNNING: "running", SETTLED: "settled", DIVERGED: "diverged", FALLEN: "fallen"}
+
+SEMI_IMPLICIT_EULER = 0
+RK4 = 1
+
+
+def make_step(T: SimpleNamespace, sp, st, kin, dyn):
+    scalar, vec3 = T.scalar, T.vec3
+    ModelArrays, Scratch = st.ModelArrays, st.Scratch
+
+    @wp.struct
+    class Params:
+        """Per-instance parameters (index [instance, ...])."""
+        stiffness: wp.array2d(dtype=scalar)  # K per spring
+        damping: wp.array2d(dtype=scalar)  # B per spring
+        ep_rest: wp.array3d(dtype=scalar)  # [instance, ep, spring] rest length at each EP
+        ep_q: wp.array3d(dtype=scalar)  # [instance, ep, dof] EP posture (for switching)
+        ramp_steps: wp.array2d(dtype=wp.int32)  # [instance, ep] T of Eq. 8, in steps
+        n_eps: wp.array(dtype=wp.int32)
+        switch_tol: wp.array(dtype=scalar)  # rad, ||q - q_EP|| that sets the next EP
+        spring_mode: int  # 0 muscle springs (Eq. 6), 1 linear joint springs
+        dt: scalar
+        max_speed: scalar  # |qd| above this (rad/s or m/s) counts as divergence
+
+    @wp.struct
+    class State:
+        q: wp.array2d(dtype=scalar)
+        qd: wp.array2d(dtype=scalar)
+        rest: wp.array2d(dtype=scalar)  # rest lengths in force
+        ramp_from: wp.array2d(dtype=scalar)  # rest lengths when the current EP was set
+        ep_index: wp.array(dtype=wp.int32)
+        ramp_step: wp.array(dtype=wp.int32)
+        ep_start_step: wp.array2d(dtype=wp.int32)  # [instance, ep] step when set, -1 if not
+        step: wp.array(dtype=wp.int32)
+        status: wp.array(dtype=wp.int32)
+
+    @wp.struct
+    class Recorder:
+        every: int
+        n_frames: int
+        q: wp.array3d(dtype=scalar)  # [instance, frame, dof]
+        qd: wp.array3d(dtype=scalar)
+        hand: wp.array3d(dtype=scalar)  # [instance, frame, xyz]
+        energy: wp.array2d(dtype=scalar)  # [instance, frame]
+
+    @wp.struct
+    class Work:
+        q_stage: wp.array2d(dtype=scalar)
+        qd_stage: wp.array2d(dtype=scalar)
+        qdd: wp.array2d(dtype=scalar)
+        sum_v: wp.array2d(dtype=scalar)
+        sum_a: wp.array2d(dtype=scalar)
+
+    @wp.func
+    def update_rest_lengths(p: Params, x: State, i: int):
+        e = x.ep_index[i]
+        frac = wp.min(scalar(x.ramp_step[i] + 1) / scalar(p.ramp_steps[i, e]), scalar(1.0))
+        for k in range(x.rest.shape[1]):
+            start = x.ramp_from[i, k]
+            x.rest[i, k] = start + (p.ep_rest[i, e, k] - start) * frac
+
+    @wp.func
+    def euler_step(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int):
+        """Semi-implicit (symplectic) Euler: qd += dt qdd(q, qd); q += dt qd."""
+        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode, s,
+                             w.qdd)
+        for j in range(m.n_dof):
+            x.qd[i, j] = x.qd[i, j] + p.dt * w.qdd[i, j]
+            x.q[i, j] = x.q[i, j] + p.dt * x.qd[i, j]
+
+    @wp.func
+    def rk4_stage(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int,
+                  weight: scalar, next_h: scalar, last: int):
+        """Evaluate qdd at the stage state, add it to the weighted sums, form the next stage."""
+        dyn.forward_dynamics(m, i, w.q_stage, w.qd_stage, x.rest, p.stiffness, p.damping,
+                             p.spring_mode, s, w.qdd)
+        for j in range(m.n_dof):
+            v = w.qd_stage[i, j]
+            a = w.qdd[i, j]
+            w.sum_v[i, j] = w.sum_v[i, j] + weight * v
+            w.sum_a[i, j] = w.sum_a[i, j] + weight * a
+            if last == 0:
+                w.q_stage[i, j] = x.q[i, j] + next_h * v
+                w.qd_stage[i, j] = x.qd[i, j] + next_h * a
+
+    @wp.func
+    def rk4_step(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int):
+        """Classical fourth-order Runge-Kutta on (q, qd)."""
+        h = p.dt
+        half = scalar(0.5) * h
+        for j in range(m.n_dof):
+            w.q_stage[i, j] = x.q[i, j]
+            w.qd_stage[i, j] = x.qd[i, j]
+            w.sum_v[i, j] = scalar(0.0)
+            w.sum_a[i, j] = scalar(0.0)
+        rk4_stage(m, p, x, w, s, i, scalar(1.0), half, 0)
+        rk4_stage(m, p, x, w, s, i, scalar(2.0), half, 0)
+        rk4_stage(m, p, x, w, s, i, scalar(2.0), h, 0)
+        rk4_stage(m, p, x, w, s, i, scalar(1.0), h, 1)
+        sixth = h / scalar(6.0)
+        for j in range(m.n_dof):
+            x.q[i, j] = x.q[i, j] + sixth * w.sum_v[i, j]
+            x.qd[i, j] = x.qd[i, j] + sixth * w.sum_a[i, j]
+
+    @wp.func
+    def is_diverged(m: ModelArrays, p: Params, x: State, i: int):
+        bad = bool(False)
+        for j in range(m.n_dof):
+            v = x.qd[i, j]
+            if not (wp.isfinite(x.q[i, j]) and wp.isfinite(v)):
+                bad = True
+            elif wp.abs(v) > p.max_speed:
+                bad = True
+        return bad
+
+    @wp.func
+    def maybe_switch_ep(m: ModelArrays, p: Params, x: State, i: int):
+        """Set the next EP once the posture is within switch_tol of the current one."""
+        e = x.ep_index[i]
+        if e + 1 < p.n_eps[i]:
+            dist2 = scalar(0.0)
+            for j in range(m.n_dof):
+                d = x.q[i, j] - p.ep_q[i, e, j]
+                dist2 = dist2 + d * d
+            tol = p.switch_tol[i]
+            if dist2 < tol * tol:
+                for k in range(x.rest.shape[1]):
+                    x.ramp_from[i, k] = x.rest[i, k]
+                x.ep_index[i] = e + 1
+                x.ramp_step[i] = 0
+                x.ep_start_step[i, e + 1] = x.step[i]
+
+    @wp.func
+    def record_frame(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch, i: int,
+                     frame: int):
+        for j in range(m.n_dof):
+            r.q[i, frame, j] = x.q[i, j]
+            r.qd[i, frame, j] = x.qd[i, j]
+        r.energy[i, frame] = dyn.mechanical_energy(m, i, x.q, x.qd, x.rest, p.stiffness,
+                                                   p.spring_mode, s)
+        hand = kin.world_point(i, m.ee_body, m.ee_point, s)  # kinematics from the energy call
+        for c in range(3):
+            r.hand[i, frame, c] = hand[c]
+
+    @wp.kernel
+    def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):
+        i = wp.tid()
+        update_rest_lengths(p, x, i)
+        record_frame(m, p, x, r, s, i, 0)
+
+    @wp.kernel
+    def simulate(m: ModelArrays, p: Params, x: State, r: Recorder, w: Work, s: Scratch,
+                 num_steps: int, integrator: int):
+        i = wp.tid()
+        for _k in range(num_steps):
+            if x.status[i] == DIVERGED:
+                return
+            update_rest_lengths(p, x, i)
+            if integrator == RK4:
+                rk4_step(m, p, x, w, s, i)
+            else:
+                euler_step(m, p, x, w, s, i)
+            x.step[i] = x.step[i] + 1
+            x.ramp_step[i] = x.ramp_step[i] + 1
+            if is_diverged(m, p, x, i):
+                x.status[i] = DIVERGED
+                return
+            maybe_switch_ep(m, p, x, i)
+            if x.step[i] % r.every == 0:
+                frame = x.step[i] / r.every
+                if frame < r.n_frames:
+                    record_frame(m, p, x, r, s, i, frame)
+
+    @wp.kernel
+    def accelerations(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch):
+        """w.qdd at the current state and rest lengths (no time step)."""
+        i = wp.tid()
+        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode, s,
+                             w.qdd)
+
+    return SimpleNamespace(Params=Params, State=State, Recorder=Recorder, Work=Work,
+                           simulate=simulate, record_initial=record_initial,
+                           accelerations=accelerations)

@@ -1,0 +1,55 @@
+"""The Warp structs the kernels share: the static model and the per-instance scratch.
+
+``ModelArrays`` mirrors :class:`warp_ep.models.Model` (uploaded once, shared by every instance);
+``Scratch`` holds per-(instance, body) working memory of the dynamics, indexed ``[instance, body]``.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+
+def make_structs(T: SimpleNamespace) -> SimpleNamespace:
+    scalar, vec3, vec6, mat33, mat66 = T.scalar, T.vec3, T.vec6, T.mat33, T.mat66
+
+    @wp.struct
+    class ModelArrays:
+        n_dof: int
+        n_springs: int
+        parent: wp.array(dtype=wp.int32)
+        joint_type: wp.array(dtype=wp.int32)
+        joint_axis: wp.array(dtype=vec3)
+        joint_pos: wp.array(dtype=vec3)
+        joint_rot: wp.array(dtype=mat33)
+        joint_lower: wp.array(dtype=scalar)
+        joint_upper: wp.array(dtype=scalar)
+        body_mass: wp.array(dtype=scalar)
+        body_com: wp.array(dtype=vec3)
+        body_inertia: wp.array(dtype=mat33)
+        spring_body_a: wp.array(dtype=wp.int32)
+        spring_point_a: wp.array(dtype=vec3)
+        spring_body_b: wp.array(dtype=wp.int32)
+        spring_point_b: wp.array(dtype=vec3)
+        spring_dof: wp.array(dtype=wp.int32)
+        ee_body: int
+        ee_point: vec3
+        gravity: vec3
+
+    @wp.struct
+    class Scratch:
+        rot: wp.array2d(dtype=mat33)  # body world rotation
+        pos: wp.array2d(dtype=vec3)  # body world origin
+        motion: wp.array2d(dtype=vec6)  # joint motion subspace S_i (world)
+        vel: wp.array2d(dtype=vec6)  # body spatial velocity v_i
+        bias_acc: wp.array2d(dtype=vec6)  # velocity-product acceleration c_i
+        art_inertia: wp.array2d(dtype=mat66)  # articulated-body inertia I^A_i
+        art_force: wp.array2d(dtype=vec6)  # articulated bias force p^A_i
+        u_vec: wp.array2d(dtype=vec6)  # U_i = I^A_i S_i
+        d_inv: wp.array2d(dtype=scalar)  # 1 / (S_i . U_i)
+        u_scalar: wp.array2d(dtype=scalar)  # u_i = tau_i - S_i . p^A_i
+        acc: wp.array2d(dtype=vec6)  # body spatial acceleration a_i
+        f_ext: wp.array2d(dtype=vec6)  # external spatial force on body i (springs, contacts)
+        tau: wp.array2d(dtype=scalar)  # generalised force applied directly at joint i
+
+    return SimpleNamespace(ModelArrays=ModelArrays, Scratch=Scratch)

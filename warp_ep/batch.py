@@ -1,0 +1,313 @@
+"""Batches of instances and their simulation: per-instance parameters in, trajectories out.
+
+A :class:`Batch` holds, for N instances of one model, the initial posture, the spring
+parameters K and B, and an EP schedule (postures ``ep_q`` with ramp durations T). The
+:func:`simulate` call turns EP postures into rest lengths, integrates every instance in Warp
+kernels (many steps per launch), and returns a :class:`Trajectory`.
+
+On the CPU, Warp runs one launch on one thread, so ``workers > 1`` splits the batch into
+contiguous chunks run by that many processes; results are identical to one process because
+instances never interact.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
+import multiprocessing
+
+import numpy as np
+
+from . import simulator as sim
+from .errors import InputError
+from .models import Model
+from .trajectory import Trajectory
+
+RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
+
+INTEGRATORS = {"euler": 0, "rk4": 1}
+SPRING_MODES = {"muscle": 0, "joint": 1}
+REST_MODES = ("hold", "kinematic")
+
+
+@dataclass
+class Batch:
+    """N instances of one model. Shapes: n = dofs, S = springs, E = EPs per instance."""
+
+    model: Model
+    q_initial: np.ndarray  # (N, n)
+    stiffness: np.ndarray  # (N, S) K, N/m (joint mode: N m/rad)
+    damping: np.ndarray  # (N, S) B, N s/m (joint mode: N m s/rad)
+    ep_q: np.ndarray  # (N, E, n) EP postures
+    ramp_steps: np.ndarray  # (N, E) int, T of Eq. 8 in time steps
+    n_eps: np.ndarray  # (N,) int, EPs used by each instance (<= E)
+    switch_tol: np.ndarray  # (N,) rad
+    qd_initial: np.ndarray  # (N, n)
+    rest_mode: str = "hold"
+    spring_mode: str = "muscle"
+    labels: dict = field(default_factory=dict)  # per-instance extras kept with results
+
+    def __len__(self) -> int:
+        return int(self.q_initial.shape[0])
+
+    @classmethod
+    def build(cls, model: Model, ep_q, *, stiffness=None, damping=None, ramp_steps=200,
+              q_initial=None, qd_initial=None, n_eps=None, switch_tol=0.05,
+              rest_mode="hold", spring_mode="muscle", labels=None) -> "Batch":
+        """Broadcast and validate per-instance inputs. ``ep_q`` is (N, n) for one EP or
+        (N, E, n); K and B may be scalars, (S,) or (N, S); T a scalar, (N,) or (N, E)."""
+        n, S = model.n_dof, model.n_springs
+        ep = np.asarray(ep_q, dtype=float)
+        if ep.ndim == 2:
+            ep = ep[:, None, :]
+        if ep.ndim != 3 or ep.shape[2] != n:
+            raise InputError("ep_q", ep.shape, f"must have shape (N, n) or (N, E, n) with n={n}")
+        N, E = ep.shape[:2]
+        if N < 1:
+            raise InputError("ep_q", ep.shape, "the batch is empty")
+        K = _per_instance("stiffness", model.spring_stiffness if stiffness is None else stiffness,
+                          (N, S))
+        B = _per_instance("damping", model.spring_damping if damping is None else damping,
+                          (N, S))
+        T = np.asarray(ramp_steps)
+        T = _per_instance("ramp_steps", T[:, None] if T.ndim == 1 else T, (N, E))
+        q0 = _per_instance("q_initial", model.q_initial if q_initial is None else q_initial,
+                           (N, n))
+        qd0 = _per_instance("qd_initial", 0.0 if qd_initial is None else qd_initial, (N, n))
+        counts = _per_instance("n_eps", E if n_eps is None else n_eps, (N,))
+        tol = _per_instance("switch_tol", switch_tol, (N,))
+        batch = cls(model, q0, K, B, ep, T.astype(np.int64), counts.astype(np.int64), tol, qd0,
+                    rest_mode, spring_mode, dict(labels or {}))
+        batch.validate()
+        return batch
+
+    def validate(self) -> None:
+        """Raise :class:`InputError` naming the first bad field and instance."""
+        checks = [("q_initial", self.q_initial), ("qd_initial", self.qd_initial),
+                  ("ep_q", self.ep_q), ("stiffness", self.stiffness),
+                  ("damping", self.damping), ("switch_tol", self.switch_tol)]
+        for name, arr in checks:
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                idx = np.argwhere(bad)[0]
+                raise InputError(f"{name}[{', '.join(map(str, idx))}]", arr[tuple(idx)],
+                                 "must be finite")
+        for name, arr, low in (("stiffness", self.stiffness, 0.0), ("damping", self.damping, 0.0)):
+            if (arr < low).any():
+                idx = np.argwhere(arr < low)[0]
+                raise InputError(f"{name}[{', '.join(map(str, idx))}]", arr[tuple(idx)],
+                                 "must be >= 0")
+        if self.rest_mode == "hold" and (self.stiffness <= 0).any():
+            idx = np.argwhere(self.stiffness <= 0)[0]
+            raise InputError(f"stiffness[{', '.join(map(str, idx))}]",
+                             self.stiffness[tuple(idx)],
+                             "must be > 0 to hold a posture against gravity (rest_mode='hold')")
+        if (self.ramp_steps < 1).any():
+            idx = np.argwhere(self.ramp_steps < 1)[0]
+            raise InputError(f"ramp_steps[{', '.join(map(str, idx))}]",
+                             self.ramp_steps[tuple(idx)], "T must be at least one time step")
+        E = self.ep_q.shape[1]
+        if ((self.n_eps < 1) | (self.n_eps > E)).any():
+            i = int(np.argwhere((self.n_eps < 1) | (self.n_eps > E))[0, 0])
+            raise InputError(f"n_eps[{i}]", self.n_eps[i], f"must be between 1 and {E}")
+        if (self.switch_tol <= 0).any():
+            i = int(np.argwhere(self.switch_tol <= 0)[0, 0])
+            raise InputError(f"switch_tol[{i}]", self.switch_tol[i], "must be > 0")
+        if self.rest_mode not in REST_MODES:
+            raise InputError("rest_mode", self.rest_mode, f"must be one of {list(REST_MODES)}")
+        if self.spring_mode not in SPRING_MODES:
+            raise InputError("spring_mode", self.spring_mode,
+                             f"must be one of {list(SPRING_MODES)}")
+
+    def select(self, index) -> "Batch":
+        """The sub-batch of the given instance indices or slice."""
+        def take(a):
+            return a[index]
+        return replace(self, q_initial=take(self.q_initial), stiffness=take(self.stiffness),
+                       damping=take(self.damping), ep_q=take(self.ep_q),
+                       ramp_steps=take(self.ramp_steps), n_eps=take(self.n_eps),
+                       switch_tol=take(self.switch_tol), qd_initial=take(self.qd_initial),
+                       labels={k: np.asarray(v)[index] for k, v in self.labels.items()})
+
+
+def _per_instance(name: str, value, shape: tuple) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    try:
+        return np.array(np.broadcast_to(arr, shape))
+    except ValueError:
+        raise InputError(name, arr.shape if arr.ndim else value,
+                         f"cannot be broadcast to shape {shape}") from None
+
+
+# ---- rest lengths ------------------------------------------------------------------------------
+def rest_lengths(model: Model, q: np.ndarray, stiffness: np.ndarray, *, mode: str = "hold",
+                 spring_mode: str = "muscle", device: str = "cpu",
+                 precision: str = "float64") -> np.ndarray:
+    """Rest lengths (M, S) that make postures q (M, n) an EP: the spring lengths there
+    ("kinematic", paper §II-C), or the lengths that also hold q against gravity ("hold")."""
+    q = np.asarray(q, dtype=float).reshape(-1, model.n_dof)
+    S = model.n_springs
+    if mode == "kinematic":
+        if spring_mode == "joint":
+            return q[:, model.spring_dof].copy()
+        return sim.postures_kernel_call(model, "spring_lengths", q, device=device,
+                                        precision=precision, out_shape=lambda r: (r, S))
+    K = sim.kernels(precision)
+    k_dev = sim.to_device(np.broadcast_to(stiffness, (q.shape[0], S)), K.types.scalar, device)
+    return sim.postures_kernel_call(model, "hold_rest_lengths", q, device=device,
+                                    precision=precision,
+                                    extra=(k_dev, SPRING_MODES[spring_mode]),
+                                    out_shape=lambda r: (r, S))
+
+
+# ---- simulation --------------------------------------------------------------------------------
+def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrator: str = "euler",
+             record_every: int = 10, device: str = "cpu", precision: str = "float32",
+             workers: int = 1, max_speed: float = 1e3, settle_speed: float = 1e-2,
+             progress: bool = False, launch_steps: int | None = None) -> Trajectory:
+    """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring."""
+    _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
+                       max_speed)
+    if workers > 1 and device == "cpu" and len(batch) > 1:
+        return _simulate_parallel(batch, workers, duration=duration, dt=dt,
+                                  integrator=integrator, record_every=record_every,
+                                  precision=precision, max_speed=max_speed,
+                                  settle_speed=settle_speed)
+    return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
+                         record_every=record_every, device=device, precision=precision,
+                         max_speed=max_speed, settle_speed=settle_speed, progress=progress,
+                         launch_steps=launch_steps)
+
+
+def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
+                       max_speed) -> None:
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError("dt", dt, "must be a positive number of seconds")
+    if not (np.isfinite(duration) and duration > 0):
+        raise InputError("duration", duration, "must be a positive number of seconds")
+    if integrator not in INTEGRATORS:
+        raise InputError("integrator", integrator, f"must be one of {list(INTEGRATORS)}")
+    if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
+        raise InputError("record_every", record_every, "must be an integer >= 1")
+    if not (isinstance(workers, (int, np.integer)) and workers >= 1):
+        raise InputError("workers", workers, "must be an integer >= 1")
+    if not max_speed > 0:
+        raise InputError("max_speed", max_speed, "must be > 0")
+    sim.check_precision(precision)
+    sim.check_device(device)
+
+
+def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
+                  max_speed, settle_speed, progress, launch_steps) -> Trajectory:
+    wp, K = sim.warp(), sim.kernels(precision)
+    T = K.types
+    model, N = batch.model, len(batch)
+    n, S, E = model.n_dof, model.n_springs, batch.ep_q.shape[1]
+    steps = int(round(duration / dt))
+    n_frames = steps // record_every + 1
+    spring_mode = batch.spring_mode
+
+    # EP postures -> rest lengths; the initial rest lengths hold (or match) the start posture.
+    ep_rest = rest_lengths(model, batch.ep_q.reshape(N * E, n),
+                           np.repeat(batch.stiffness, E, axis=0), mode=batch.rest_mode,
+                           spring_mode=spring_mode, device=device,
+                           precision=precision).reshape(N, E, S)
+    rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
+                         spring_mode=spring_mode, device=device, precision=precision)
+
+    def arr(values, dtype=T.scalar):
+        return sim.to_device(values, dtype, device)
+
+    m = sim.upload_model(model, device, precision)
+    p = K.step.Params()
+    p.stiffness, p.damping = arr(batch.stiffness), arr(batch.damping)
+    p.ep_rest, p.ep_q = arr(ep_rest), arr(batch.ep_q)
+    p.ramp_steps = arr(batch.ramp_steps, wp.int32)
+    p.n_eps = arr(batch.n_eps, wp.int32)
+    p.switch_tol = arr(batch.switch_tol)
+    p.spring_mode = SPRING_MODES[spring_mode]
+    p.dt = T.scalar(dt)
+    p.max_speed = T.scalar(max_speed)
+
+    x = K.step.State()
+    x.q, x.qd = arr(batch.q_initial), arr(batch.qd_initial)
+    x.rest, x.ramp_from = arr(rest0), arr(rest0)
+    x.ep_index = wp.zeros(N, dtype=wp.int32, device=device)
+    x.ramp_step = wp.zeros(N, dtype=wp.int32, device=device)
+    start = np.full((N, E), -1, dtype=np.int32)
+    start[:, 0] = 0
+    x.ep_start_step = arr(start, wp.int32)
+    x.step = wp.zeros(N, dtype=wp.int32, device=device)
+    x.status = wp.zeros(N, dtype=wp.int32, device=device)
+
+    r = K.step.Recorder()
+    r.every, r.n_frames = int(record_every), int(n_frames)
+    nan = np.nan
+    r.q = wp.full((N, n_frames, n), nan, dtype=T.scalar, device=device)
+    r.qd = wp.full((N, n_frames, n), nan, dtype=T.scalar, device=device)
+    r.hand = wp.full((N, n_frames, 3), nan, dtype=T.scalar, device=device)
+    r.energy = wp.full((N, n_frames), nan, dtype=T.scalar, device=device)
+
+    w = K.step.Work()
+    for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
+        setattr(w, name, wp.zeros((N, n), dtype=T.scalar, device=device))
+    s = sim.make_scratch(precision, N, n, device)
+
+    sim.launch(K.step.record_initial, N, [m, p, x, r, s], device)
+    # One launch runs many steps; several launches only to show progress on long runs.
+    chunk = launch_steps or (steps if not progress else max(1, min(steps, 250)))
+    bar = _progress_bar(steps, progress, f"simulate {N} x {model.name}")
+    done = 0
+    while done < steps:
+        k = min(chunk, steps - done)
+        sim.launch(K.step.simulate, N,
+                   [m, p, x, r, w, s, int(k), INTEGRATORS[integrator]], device)
+        done += k
+        if bar is not None:
+            wp.synchronize_device(device)
+            bar.update(k)
+    if bar is not None:
+        bar.close()
+
+    status = x.status.numpy().astype(np.int8)
+    qd_final = x.qd.numpy()
+    ramp_done = (x.ep_index.numpy() == batch.n_eps - 1) & \
+        (x.ramp_step.numpy() >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
+    settled = (status == RUNNING) & ramp_done & (np.abs(qd_final).max(axis=1) < settle_speed)
+    status[settled] = SETTLED
+    return Trajectory(
+        model_name=model.name, dt=dt, record_every=int(record_every),
+        t=np.arange(n_frames) * dt * record_every,
+        q=r.q.numpy(), qd=r.qd.numpy(), hand=r.hand.numpy(), energy=r.energy.numpy(),
+        status=status, ep_start_step=x.ep_start_step.numpy(), ep_rest_length=ep_rest,
+        initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
+
+
+def _progress_bar(total: int, enabled: bool, desc: str):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", leave=False)
+
+
+def _simulate_chunk(args):
+    batch, kwargs = args
+    return _simulate_one(batch, device="cpu", progress=False, launch_steps=None, **kwargs)
+
+
+def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
+    """Split the batch over ``workers`` processes (CPU), then join the results in order."""
+    N = len(batch)
+    workers = min(workers, N)
+    bounds = np.linspace(0, N, workers + 1).astype(int)
+    parts = [(batch.select(slice(bounds[k], bounds[k + 1])), kwargs) for k in range(workers)]
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        results = list(pool.map(_simulate_chunk, parts))
+    return Trajectory.concatenate(results)
+
+
+def chunk_count(n: int, size: int) -> int:
+    return max(1, math.ceil(n / size))

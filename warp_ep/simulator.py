@@ -1,0 +1,148 @@
+"""Host glue between NumPy and the Warp kernels: devices, uploads, struct allocation.
+
+Nothing here knows about tasks; :mod:`warp_ep.batch` and :mod:`warp_ep.plan` call these.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+
+import numpy as np
+
+from .errors import InputError
+from .models import Model
+
+PRECISIONS = ("float32", "float64")
+
+
+@lru_cache(maxsize=None)
+def _warp():
+    import warp as wp
+
+    wp.config.quiet = True
+    # Warp prints a CUDA-driver warning on machines without a GPU; it is not an error here.
+    os.environ.setdefault("WARP_CUDA_WARNINGS", "0")
+    wp.init()
+    return wp
+
+
+def warp():
+    """The initialised ``warp`` module."""
+    return _warp()
+
+
+def kernels(precision: str):
+    check_precision(precision)
+    warp()
+    from warp_ep.kernels import get_kernels
+
+    return get_kernels(precision)
+
+
+def check_precision(precision: str) -> str:
+    if precision not in PRECISIONS:
+        raise InputError("precision", precision, f"must be one of {list(PRECISIONS)}")
+    return precision
+
+
+def check_device(device: str) -> str:
+    """Validate a Warp device name: "cpu", "cuda" or "cuda:N"."""
+    if not isinstance(device, str) or not (device == "cpu" or device == "cuda"
+                                           or (device.startswith("cuda:")
+                                               and device[5:].isdigit())):
+        raise InputError("device", device, 'must be "cpu", "cuda" or "cuda:N"')
+    wp = warp()
+    if device.startswith("cuda"):
+        if wp.get_cuda_device_count() == 0:
+            raise InputError("device", device, "no CUDA device is available on this machine")
+        if device != "cuda" and int(device[5:]) >= wp.get_cuda_device_count():
+            raise InputError("device", device,
+                             f"only {wp.get_cuda_device_count()} CUDA device(s) present")
+    return device
+
+
+def to_device(values, dtype, device: str):
+    """NumPy -> Warp array (contiguous copy)."""
+    wp = warp()
+    return wp.array(np.ascontiguousarray(values), dtype=dtype, device=device)
+
+
+def upload_model(model: Model, device: str, precision: str):
+    """The model as a ``ModelArrays`` struct on ``device`` (cached per model, device, precision)."""
+    key = (id(model), device, precision)
+    hit = _MODEL_CACHE.get(key)
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    wp, K = warp(), kernels(precision)
+    T = K.types
+    arrays = K.structs.ModelArrays()
+    arrays.n_dof = model.n_dof
+    arrays.n_springs = model.n_springs
+    arrays.parent = to_device(model.parent, wp.int32, device)
+    arrays.joint_type = to_device(model.joint_type, wp.int32, device)
+    arrays.joint_axis = to_device(model.joint_axis, T.vec3, device)
+    arrays.joint_pos = to_device(model.joint_pos, T.vec3, device)
+    arrays.joint_rot = to_device(model.joint_rot, T.mat33, device)
+    arrays.joint_lower = to_device(model.joint_lower, T.scalar, device)
+    arrays.joint_upper = to_device(model.joint_upper, T.scalar, device)
+    arrays.body_mass = to_device(model.body_mass, T.scalar, device)
+    arrays.body_com = to_device(model.body_com, T.vec3, device)
+    arrays.body_inertia = to_device(model.body_inertia, T.mat33, device)
+    arrays.spring_body_a = to_device(model.spring_body_a, wp.int32, device)
+    arrays.spring_point_a = to_device(model.spring_point_a, T.vec3, device)
+    arrays.spring_body_b = to_device(model.spring_body_b, wp.int32, device)
+    arrays.spring_point_b = to_device(model.spring_point_b, T.vec3, device)
+    arrays.spring_dof = to_device(model.spring_dof, wp.int32, device)
+    arrays.ee_body = int(model.end_effector_body)
+    arrays.ee_point = T.vec3(*model.end_effector_point)
+    arrays.gravity = T.vec3(*model.gravity)
+    _MODEL_CACHE[key] = (model, arrays)
+    return arrays
+
+
+_MODEL_CACHE: dict = {}
+
+
+def make_scratch(precision: str, rows: int, n_dof: int, device: str):
+    """Per-(instance, body) working memory of the dynamics for ``rows`` instances."""
+    wp, K = warp(), kernels(precision)
+    T = K.types
+    s = K.structs.Scratch()
+    shape = (rows, n_dof)
+    s.rot = wp.zeros(shape, dtype=T.mat33, device=device)
+    s.pos = wp.zeros(shape, dtype=T.vec3, device=device)
+    s.motion = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.vel = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.bias_acc = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.art_inertia = wp.zeros(shape, dtype=T.mat66, device=device)
+    s.art_force = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.u_vec = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.d_inv = wp.zeros(shape, dtype=T.scalar, device=device)
+    s.u_scalar = wp.zeros(shape, dtype=T.scalar, device=device)
+    s.acc = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.f_ext = wp.zeros(shape, dtype=T.vec6, device=device)
+    s.tau = wp.zeros(shape, dtype=T.scalar, device=device)
+    return s
+
+
+def numpy_dtype(precision: str):
+    return np.float32 if precision == "float32" else np.float64
+
+
+def launch(kernel, dim: int, inputs: list, device: str) -> None:
+    warp().launch(kernel, dim=dim, inputs=inputs, device=device)
+
+
+def postures_kernel_call(model: Model, kernel_name: str, q: np.ndarray, *, device: str,
+                         precision: str, extra: tuple = (), out_shape=None, out_dtype=None):
+    """Run one of the statics kernels over a (M, n) batch of postures; returns NumPy."""
+    wp, K = warp(), kernels(precision)
+    q = np.asarray(q, dtype=numpy_dtype(precision)).reshape(-1, model.n_dof)
+    rows = q.shape[0]
+    m = upload_model(model, device, precision)
+    s = make_scratch(precision, rows, model.n_dof, device)
+    q_dev = to_device(q, K.types.scalar, device)
+    out = wp.zeros(out_shape(rows), dtype=out_dtype or K.types.scalar, device=device)
+    launch(getattr(K.statics, kernel_name), rows, [m, q_dev, *extra, s, out], device)
+    return out.numpy()

@@ -1,0 +1,103 @@
+"""Recorded trajectories of a batch, and their ``trajectory.npz`` file format.
+
+``trajectory.npz`` (NumPy ``.npz``, read with ``np.load``), N instances, F frames, n dofs,
+S springs, E EPs per instance:
+
+=====================  ============  ==========================================================
+key                    shape         meaning (SI units)
+=====================  ============  ==========================================================
+``t``                  (F,)          time of each frame, s (frame k is after k*record_every steps)
+``q``                  (N, F, n)     joint angles, rad (prismatic: m); NaN after divergence
+``qd``                 (N, F, n)     joint velocities, rad/s
+``hand``               (N, F, 3)     end-effector (hand tip) position in the world, m
+``energy``             (N, F)        kinetic + gravitational + elastic energy, J
+``status``             (N,)          int8: 0 running, 1 settled, 2 diverged, 3 fallen
+``ep_start_step``      (N, E)        time step at which each EP was set, -1 if never
+``ep_rest_length``     (N, E, S)     spring rest length at each EP, m (joint springs: rad)
+``initial_rest_length`` (N, S)       rest lengths before the first ramp
+``dt``, ``record_every`` scalars     time step (s) and frames' step stride
+=====================  ============  ==========================================================
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .errors import InputError
+
+STATUS_NAMES = ("running", "settled", "diverged", "fallen")
+
+
+@dataclass
+class Trajectory:
+    model_name: str
+    dt: float
+    record_every: int
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    hand: np.ndarray
+    energy: np.ndarray
+    status: np.ndarray
+    ep_start_step: np.ndarray
+    ep_rest_length: np.ndarray
+    initial_rest_length: np.ndarray
+    precision: str = "float32"
+    device: str = "cpu"
+    integrator: str = "euler"
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+    @property
+    def status_names(self) -> list[str]:
+        return [STATUS_NAMES[s] for s in self.status]
+
+    @property
+    def diverged(self) -> np.ndarray:
+        return self.status == 2
+
+    @classmethod
+    def concatenate(cls, parts: list["Trajectory"]) -> "Trajectory":
+        first = parts[0]
+        merged = {}
+        for f in fields(cls):
+            value = getattr(first, f.name)
+            if isinstance(value, np.ndarray) and f.name != "t":
+                merged[f.name] = np.concatenate([getattr(p, f.name) for p in parts], axis=0)
+            else:
+                merged[f.name] = value
+        return cls(**merged)
+
+    def save(self, path) -> None:
+        """Write ``trajectory.npz`` atomically (a temp file renamed into place)."""
+        arrays = {f.name: getattr(self, f.name) for f in fields(self)}
+        directory = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(cls, path) -> "Trajectory":
+        if not os.path.exists(path):
+            raise InputError("trajectory", str(path), "file does not exist")
+        with np.load(path, allow_pickle=False) as data:
+            values = {}
+            for f in fields(cls):
+                if f.name not in data:
+                    raise InputError("trajectory", str(path), f"has no {f.name!r} array")
+                v = data[f.name]
+                values[f.name] = v.item() if v.ndim == 0 else v
+        values["model_name"] = str(values["model_name"])
+        values["record_every"] = int(values["record_every"])
+        return cls(**values)
