@@ -311,3 +311,30 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
 
 def chunk_count(n: int, size: int) -> int:
     return max(1, math.ceil(n / size))
+
+
+def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
+                     device: str = "cpu", precision: str = "float64") -> np.ndarray:
+    """Joint accelerations (M, n) of the states (q, qd) (M, n) with spring rest lengths, K and B
+    (M, S): paper Eq. 7 solved by the ABA kernel, without a time step."""
+    wp, K = sim.warp(), sim.kernels(precision)
+    T = K.types
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    M, n = q.shape
+    S = model.n_springs
+
+    def arr(values, shape):
+        return sim.to_device(np.broadcast_to(np.asarray(values, dtype=float), shape), T.scalar,
+                             device)
+
+    p = K.step.Params()
+    p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
+    p.spring_mode = SPRING_MODES[spring_mode]
+    x = K.step.State()
+    x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))
+    w = K.step.Work()
+    w.qdd = wp.zeros((M, n), dtype=T.scalar, device=device)
+    sim.launch(K.step.accelerations, M,
+               [sim.upload_model(model, device, precision), p, x, w,
+                sim.make_scratch(precision, M, n, device)], device)
+    return w.qdd.numpy()

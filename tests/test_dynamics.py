@@ -1,0 +1,58 @@
+"""The ABA kernel against an independent Lagrangian mass-matrix solve (tests/reference.py)."""
+
+import numpy as np
+import pytest
+
+from warp_ep.batch import forward_dynamics
+from warp_ep.models import get_model
+
+from reference import forward_dynamics as reference_dynamics
+from reference import random_tree_model
+
+
+@pytest.mark.parametrize("model", [get_model("arm3"), random_tree_model(0),
+                                   random_tree_model(1, n_bodies=9)], ids=lambda m: m.name)
+def test_aba_matches_mass_matrix_solve(model):
+    rng = np.random.default_rng(42)
+    M = 6
+    q = rng.uniform(-1.5, 1.5, size=(M, model.n_dof))
+    qd = rng.normal(scale=2.0, size=(M, model.n_dof))
+    rest = rng.uniform(0.05, 0.3, size=(M, model.n_springs))
+    K = rng.uniform(0, 2000, size=(M, model.n_springs))
+    B = rng.uniform(0, 50, size=(M, model.n_springs))
+    qdd = forward_dynamics(model, q, qd, rest, K, B, precision="float64")
+    for i in range(M):
+        expected = reference_dynamics(model, q[i], qd[i], rest[i], K[i], B[i])
+        scale = max(1.0, np.abs(expected).max())
+        np.testing.assert_allclose(qdd[i], expected, atol=1e-6 * scale, rtol=0)
+
+
+def test_float32_agrees_with_float64():
+    model = get_model("arm3")
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1, 1, size=(16, 3))
+    qd = rng.normal(size=(16, 3))
+    args = (q, qd, np.full((16, 3), 0.2), np.full((16, 3), 3000.0), np.full((16, 3), 100.0))
+    a64 = forward_dynamics(model, *args, precision="float64")
+    a32 = forward_dynamics(model, *args, precision="float32")
+    np.testing.assert_allclose(a32, a64, rtol=1e-3, atol=1e-2)
+
+
+def test_joint_springs_are_linear_torques():
+    """Joint mode: tau = -K (q - q_r) - B qd on top of gravity-free rigid-body dynamics."""
+    from dataclasses import replace
+
+    model = replace(get_model("arm3"), gravity=np.zeros(3))
+    q = np.array([[0.3, 0.5, 0.1]])
+    K, B = np.array([10.0, 20.0, 5.0]), np.array([1.0, 2.0, 0.5])
+    qd = np.array([[0.2, -0.1, 0.4]])
+    rest = np.array([[0.1, 0.2, 0.3]])
+    qdd = forward_dynamics(model, q, qd, rest, K, B, spring_mode="joint")
+    # zero velocity and rest = q gives no acceleration at all
+    still = forward_dynamics(model, q, 0 * qd, q, K, B, spring_mode="joint")
+    assert np.abs(still).max() < 1e-12
+    from reference import mass_matrix, coriolis
+
+    tau = -K * (q[0] - rest[0]) - B * qd[0]
+    expected = np.linalg.solve(mass_matrix(model, q[0]), tau - coriolis(model, q[0], qd[0]))
+    np.testing.assert_allclose(qdd[0], expected, atol=1e-8)
