@@ -1,10 +1,174 @@
-"""The ``warp-ep`` command line."""
+"""The ``warp-ep`` command line. Every command validates its input before any long work."""
+
+from __future__ import annotations
+
+import sys
+import tomllib
+from pathlib import Path
+
 import click
+import numpy as np
+
+from .errors import WarpEPError
+
+REACH_KEYS = {"model", "targets", "K", "B", "T", "duration", "dt", "integrator",
+              "record_every", "precision", "device", "workers", "rest_mode", "spring_mode",
+              "switch_tol", "obstacle", "clearance", "skip_unreachable", "seed",
+              "random_targets"}
+
+
+def _fail(err: Exception) -> None:
+    click.echo(f"error: {err}", err=True)
+    sys.exit(2)
+
+
+def _floats(text: str | None, field: str):
+    """'1,2,3' -> array; a single number -> float; None -> None."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        raise click.BadParameter(f"{field}={text!r}: expected numbers separated by commas")
+    return values[0] if len(values) == 1 else np.array(values)
+
+
+def _targets(text: str | None):
+    """'x,z;x,z' -> (N, 2) (or (N, 3) with three numbers per target)."""
+    if text is None:
+        return None
+    try:
+        rows = [[float(v) for v in row.split(",")] for row in text.split(";") if row.strip()]
+        return np.array(rows)
+    except ValueError:
+        raise click.BadParameter(f"targets={text!r}: expected 'x,z;x,z;...'")
+
+
+def load_reach_config(path: str) -> dict:
+    """A reach TOML file: the keys of ``warp-ep reach --help`` (targets as a list of lists)."""
+    file = Path(path)
+    if not file.exists():
+        raise click.BadParameter(f"config={path!r}: file does not exist")
+    try:
+        data = tomllib.loads(file.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise click.BadParameter(f"config={path!r}: not valid TOML ({err})")
+    unknown = sorted(set(data) - REACH_KEYS)
+    if unknown:
+        raise click.BadParameter(f"config key {unknown[0]!r} in {path}: unknown; "
+                                 f"allowed keys are {sorted(REACH_KEYS)}")
+    return data
 
 
 @click.group()
+@click.version_option(package_name="warp-ep")
 def main():
-    """Batched Equilibrium-Point simulator."""
+    """warp-ep: batched Equilibrium-Point simulator (Gu & Ballard). Runs on the CPU by default;
+    pass --device cuda to use a GPU."""
+
+
+@main.command()
+@click.option("--model", default=None, help="model name (default arm3)")
+@click.option("--targets", default=None, help="targets 'x,z;x,z;...' in m (task plane)")
+@click.option("--random-targets", type=int, default=None,
+              help="instead: N random reachable targets (seeded by --seed)")
+@click.option("--K", "K", default=None, help="spring stiffness, N/m: one value or one per spring")
+@click.option("--B", "B", default=None, help="spring damping, N s/m: one value or one per spring")
+@click.option("--T", "T", type=int, default=None, help="ramp duration of Eq. 8 in time steps")
+@click.option("--duration", type=float, default=None, help="simulated time, s (default 1.5)")
+@click.option("--dt", type=float, default=None, help="time step, s (default 0.001)")
+@click.option("--integrator", type=click.Choice(["euler", "rk4"]), default=None)
+@click.option("--record-every", type=int, default=None, help="record every k-th step (5)")
+@click.option("--precision", type=click.Choice(["float32", "float64"]), default=None)
+@click.option("--device", default=None, help="cpu (default), cuda or cuda:N")
+@click.option("--workers", type=int, default=None, help="CPU processes (default 1)")
+@click.option("--obstacle", default=None,
+              help="a desk 'cx,cz,sx,sz' (centre and size in the task plane, m)")
+@click.option("--config", "config", default=None, help="TOML file with any of these options")
+@click.option("--seed", type=int, default=None)
+@click.option("--skip-unreachable", is_flag=True, default=None,
+              help="simulate unreachable targets anyway (flagged reachable=false)")
+@click.option("--out", default="outputs/reach", show_default=True, help="run folder to create")
+@click.option("--progress/--no-progress", default=True)
+def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, record_every,
+          precision, device, workers, obstacle, config, seed, skip_unreachable, out, progress):
+    """Plan and simulate a batch of reaches; write a run folder (run.json, trajectory.npz,
+    reach.png). With no options: 8 reaches of the 3-DOF arm to an arc of targets."""
+    from . import plan as planning
+    from .models import get_model
+    from .reach import run_reach
+    from .runfolder import check_out_dir, write_reach_run
+
+    try:
+        cfg = load_reach_config(config) if config else {}
+        given = {"model": model, "targets": _targets(targets), "K": _floats(K, "K"),
+                 "B": _floats(B, "B"), "T": T, "duration": duration, "dt": dt,
+                 "integrator": integrator, "record_every": record_every,
+                 "precision": precision, "device": device, "workers": workers,
+                 "obstacle": _floats(obstacle, "obstacle"), "seed": seed,
+                 "skip_unreachable": skip_unreachable, "random_targets": random_targets}
+        cfg.update({k: v for k, v in given.items() if v is not None})
+        check_out_dir(out)
+        m = get_model(cfg.get("model", "arm3"))
+        targets_arr = cfg.get("targets")
+        if cfg.get("random_targets"):
+            targets_arr = random_reachable_targets(m, int(cfg["random_targets"]),
+                                                   cfg.get("seed", 0))
+        box = None
+        if cfg.get("obstacle") is not None:
+            o = np.asarray(cfg["obstacle"], dtype=float).ravel()
+            if o.shape != (4,):
+                raise click.BadParameter(f"obstacle={cfg['obstacle']!r}: expected cx,cz,sx,sz")
+            box = planning.Box(center=(o[0], 0.0, o[1]), size=(o[2], 1.0, o[3]))
+        run = run_reach(
+            m, None if targets_arr is None else np.asarray(targets_arr, dtype=float),
+            stiffness=cfg.get("K"), damping=cfg.get("B"), ramp_steps=cfg.get("T", 600),
+            obstacle=box, clearance=cfg.get("clearance", 0.05),
+            duration=cfg.get("duration", 1.5), dt=cfg.get("dt", 1e-3),
+            integrator=cfg.get("integrator", "euler"),
+            record_every=cfg.get("record_every", 5), precision=cfg.get("precision", "float32"),
+            device=cfg.get("device", "cpu"), workers=cfg.get("workers", 1),
+            rest_mode=cfg.get("rest_mode", "hold"), spring_mode=cfg.get("spring_mode", "muscle"),
+            switch_tol=cfg.get("switch_tol", 0.05),
+            skip_unreachable=bool(cfg.get("skip_unreachable", False)), progress=progress)
+        folder = write_reach_run(run, out, command=" ".join(sys.argv), seed=cfg.get("seed"))
+    except WarpEPError as err:
+        _fail(err)
+    s = run.scores
+    ok = np.isfinite(s["final_error"])
+    click.echo(f"{len(run.batch)} reaches of {m.name}: "
+               f"{int((run.trajectory.status == 2).sum())} diverged; median final error "
+               f"{np.nanmedian(s['final_error']) * 1000 if ok.any() else float('nan'):.2f} mm, "
+               f"peak/mean speed {np.nanmedian(s['peak_mean_speed_ratio']):.2f}, "
+               f"linearity {np.nanmedian(s['linearity_index']):.3f}")
+    click.echo(f"run folder: {folder}  (run.json, trajectory.npz, reach.png)")
+
+
+def random_reachable_targets(model, n: int, seed: int) -> np.ndarray:
+    """Hand positions of random postures within the joint limits: reachable by construction."""
+    from .models import kinematics
+
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(model.joint_lower, model.joint_upper, size=(n, model.n_dof))
+    points = kinematics.end_effector(model, q)
+    return points[:, list(model.planar_axes)] if model.planar_axes else points
+
+
+@main.command("export-mjcf")
+@click.argument("model_name")
+@click.argument("out")
+@click.option("--dt", type=float, default=1e-3, show_default=True)
+@click.option("--integrator", default="RK4", show_default=True)
+def export_mjcf(model_name, out, dt, integrator):
+    """Write MODEL_NAME as MuJoCo MJCF (springs as spatial tendons) to OUT."""
+    from .models import get_model
+    from .models.mjcf import write_mjcf
+
+    try:
+        write_mjcf(get_model(model_name), out, dt=dt, integrator=integrator)
+    except WarpEPError as err:
+        _fail(err)
+    click.echo(f"wrote {out}")
 
 
 if __name__ == "__main__":

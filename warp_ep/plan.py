@@ -70,6 +70,7 @@ def _start_postures(model: Model, q_start, N: int) -> np.ndarray:
 
 def _plan_buffers(model: Model, N: int, iters: int, q: np.ndarray, targets: np.ndarray,
                   device: str, precision: str):
+    sim.check_device(device)
     wp, K = sim.warp(), sim.kernels(precision)
     T, n = K.types, model.n_dof
     w = K.planning.PlanWork()

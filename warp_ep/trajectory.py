@@ -81,6 +81,7 @@ class Trajectory:
         try:
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+            os.chmod(tmp, 0o644)  # mkstemp makes it private
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):

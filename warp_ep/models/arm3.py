@@ -25,8 +25,8 @@ from .model import Model
 DEG = np.pi / 180.0
 HINGE_AXIS = (0.0, -1.0, 0.0)
 TRUNK_POINT = (-0.0388, 0.0, -0.1449)  # 0.15 m from the shoulder, 15 deg behind the vertical
-DEFAULT_K = 6000.0  # N/m; with the moment arms below this holds the arm against gravity
-DEFAULT_B = 400.0  # N s/m
+DEFAULT_K = 10000.0  # N/m; with the moment arms below this holds the arm against gravity
+DEFAULT_B = 470.0  # N s/m; with T = 600 steps one speed peak, ~0.9 s reaches (see docs)
 
 
 def build_arm3(height: float = 1.75, mass: float = 70.0, sex: str = "male",

@@ -1,0 +1,72 @@
+"""The command line from the installed entry point: documented files, clear errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+WARP_EP = [sys.executable, "-m", "warp_ep.cli"]
+
+
+def run_cli(*args, check=True):
+    proc = subprocess.run([*WARP_EP, *args], capture_output=True, text=True, timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(proc.stdout + proc.stderr)
+    return proc
+
+
+def test_reach_writes_the_documented_run_folder(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("reach", "--targets", "0.45,-0.2;0.5,0.0", "--K", "8000", "--B", "300",
+                   "--T", "300", "--duration", "0.8", "--out", str(out), "--no-progress")
+    assert "run folder" in proc.stdout
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["model"]["name"] == "arm3" and len(meta["instances"]) == 2
+    inst = meta["instances"][0]
+    assert inst["K"] == [8000.0] * 3 and inst["T"] == [300]
+    assert len(inst["eps"]) == 1 and len(inst["eps"][0]["rest_length"]) == 3
+    assert meta["versions"]["warp-lang"]
+    traj = np.load(out / "trajectory.npz")
+    F = int(round(0.8 / 1e-3)) // 5 + 1
+    assert traj["q"].shape == (2, F, 3) and traj["hand"].shape == (2, F, 3)
+    assert traj["t"].shape == (F,) and traj["status"].shape == (2,)
+    np.testing.assert_allclose(traj["hand"][:, -1, [0, 2]], [[0.45, -0.2], [0.5, 0.0]], atol=5e-3)
+    assert (out / "reach.png").stat().st_size > 10_000
+    # never overwrite an earlier run
+    again = run_cli("reach", "--out", str(out), check=False)
+    assert again.returncode == 2 and "not empty" in again.stderr
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--K", "-5"], "stiffness"),
+    (["--T", "0"], "ramp_steps"),
+    (["--targets", "nan,0.1"], "targets[0, 0]"),
+    (["--targets", "2.0,0.0"], "unreachable"),
+    (["--model", "octopus"], "model='octopus'"),
+    (["--config", "/no/such/file.toml"], "does not exist"),
+    (["--device", "tpu"], "device='tpu'"),
+])
+def test_bad_reach_input_names_the_field(tmp_path, args, needle):
+    proc = run_cli("reach", *args, "--out", str(tmp_path / "x"), "--no-progress", check=False)
+    assert proc.returncode == 2
+    assert needle in proc.stderr + proc.stdout
+    assert not (tmp_path / "x").exists()
+
+
+def test_reach_config_file_and_unknown_key(tmp_path):
+    cfg = tmp_path / "reach.toml"
+    cfg.write_text('targets = [[0.45, -0.2]]\nK = 9000.0\nduration = 0.5\n')
+    run_cli("reach", "--config", str(cfg), "--out", str(tmp_path / "a"), "--no-progress")
+    assert json.loads((tmp_path / "a" / "run.json").read_text())["instances"][0]["K"][0] == 9000
+    cfg.write_text('targest = [[0.45, -0.2]]\n')
+    proc = run_cli("reach", "--config", str(cfg), "--out", str(tmp_path / "b"), check=False)
+    assert proc.returncode == 2 and "targest" in proc.stderr
+
+
+def test_export_mjcf_command(tmp_path):
+    out = tmp_path / "arm3.xml"
+    run_cli("export-mjcf", "arm3", str(out))
+    text = out.read_text()
+    assert "<mujoco" in text and "tendon" in text

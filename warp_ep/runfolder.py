@@ -1,0 +1,137 @@
+"""Run folders: what ``warp-ep reach`` writes, atomically (built in a temp folder, renamed).
+
+``OUT/run.json``
+    ``command``, ``created``, ``versions`` (python, warp_ep, warp, numpy), ``seed``, ``model``
+    (name, builder options and the full model summary), ``options`` (duration, dt, integrator,
+    record_every, rest_mode, spring_mode, device, precision, ...), and ``instances``: one entry
+    per instance with ``target`` (m), ``K`` and ``B`` per spring, ``T`` (steps, per EP),
+    ``q_start`` (rad), ``eps`` (each EP's posture ``q`` in rad, the hand point it was planned
+    for, and every spring's ``rest_length`` at it, m), ``reachable``, ``status`` and ``scores``.
+``OUT/trajectory.npz``
+    the recorded arrays, see :mod:`warp_ep.trajectory`.
+``OUT/reach.png``
+    hand paths and speed profiles of every instance against the minimum-jerk profile.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+
+def versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("warp-ep", "warp-lang", "numpy"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        return None if not np.isfinite(value) else float(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def check_out_dir(out_dir) -> Path:
+    """Refuse to write over an earlier run: results are never silently overwritten."""
+    out = Path(out_dir)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError("out", str(out), "exists and is not empty; choose a new folder")
+    parent = out.resolve().parent
+    parent.mkdir(parents=True, exist_ok=True)
+    if not os.access(parent, os.W_OK):
+        raise InputError("out", str(out), f"cannot write into {parent}")
+    return out
+
+
+def write_reach_run(run, out_dir, *, command: str = "", seed=None, model_options=None,
+                    picture: bool = True) -> Path:
+    """Write ``run`` (a :class:`warp_ep.reach.ReachRun`) as a run folder; returns its path."""
+    out = check_out_dir(out_dir)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.resolve().parent))
+    try:
+        run.trajectory.save(tmp / "trajectory.npz")
+        (tmp / "run.json").write_text(json.dumps(_jsonable(run_record(
+            run, command=command, seed=seed, model_options=model_options)), indent=1))
+        if picture:
+            from .plots import reach_overview
+
+            reach_overview(run, tmp / "reach.png")
+        if out.exists():
+            out.rmdir()  # empty (checked above)
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def run_record(run, *, command="", seed=None, model_options=None) -> dict:
+    b, traj, sched = run.batch, run.trajectory, run.plan
+    instances = []
+    for i in range(len(b)):
+        eps = [{"q": b.ep_q[i, e], "hand_point": sched.ep_points[i, e],
+                "rest_length": traj.ep_rest_length[i, e],
+                "set_at_step": int(traj.ep_start_step[i, e])}
+               for e in range(int(b.n_eps[i]))]
+        instances.append({
+            "index": i,
+            "target": sched.targets[i],
+            "K": b.stiffness[i], "B": b.damping[i], "T": b.ramp_steps[i, :int(b.n_eps[i])],
+            "q_start": b.q_initial[i],
+            "initial_rest_length": traj.initial_rest_length[i],
+            "eps": eps,
+            "reachable": bool(sched.reachable[i]),
+            "plan_residual_m": float(sched.residual[i]),
+            "status": traj.status_names[i],
+            "scores": {k: v[i] for k, v in run.scores.items() if k not in ("status",)},
+        })
+    return {
+        "command": command,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "versions": versions(),
+        "seed": seed,
+        "task": "reach",
+        "model": {"name": run.model.name, "options": model_options or {},
+                  "summary": run.model.summary()},
+        "options": run.options,
+        "spring_names": list(run.model.spring_names),
+        "dof_names": list(run.model.body_names),
+        "instances": instances,
+    }
+
+
+def load_run(path) -> tuple[dict, "object"]:
+    """(run.json contents, Trajectory) of a run folder."""
+    from .trajectory import Trajectory
+
+    folder = Path(path)
+    meta_path = folder / "run.json"
+    if not meta_path.exists():
+        raise InputError("run", str(folder), "is not a run folder (no run.json)")
+    return json.loads(meta_path.read_text()), Trajectory.load(folder / "trajectory.npz")
