@@ -171,5 +171,21 @@ def export_mjcf(model_name, out, dt, integrator):
     click.echo(f"wrote {out}")
 
 
+@main.command()
+@click.option("--out", default="outputs/figures", show_default=True)
+@click.option("--only", multiple=True, help="figure names to make (fig2, fig5_7, fig6)")
+def figures(out, only):
+    """Regenerate the reproduced paper figures into OUT, with an index.md."""
+    from .figures import make_figures
+
+    try:
+        written = make_figures(out, only=only or None)
+    except WarpEPError as err:
+        _fail(err)
+    for path in written:
+        click.echo(f"wrote {path}")
+    click.echo(f"index: {out}/index.md")
+
+
 if __name__ == "__main__":
     main()

@@ -169,10 +169,10 @@ def _segment_hits_box(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarr
     t1 = np.ones(a.shape[:-1])
     for k in range(3):
         with np.errstate(divide="ignore", invalid="ignore"):
-            ta = (lo[k] - a[..., k]) / d[..., k]
-            tb = (hi[k] - a[..., k]) / d[..., k]
+            ta = (lo[..., k] - a[..., k]) / d[..., k]
+            tb = (hi[..., k] - a[..., k]) / d[..., k]
         parallel = np.abs(d[..., k]) < 1e-12
-        inside = (a[..., k] >= lo[k]) & (a[..., k] <= hi[k])
+        inside = (a[..., k] >= lo[..., k]) & (a[..., k] <= hi[..., k])
         near = np.where(parallel, np.where(inside, 0.0, np.inf), np.minimum(ta, tb))
         far = np.where(parallel, np.where(inside, 1.0, -np.inf), np.maximum(ta, tb))
         t0 = np.maximum(t0, near)
@@ -195,8 +195,14 @@ def choose_via_point(start: np.ndarray, target: np.ndarray, box: Box, clearance:
     center, half = np.asarray(box.center, float), np.asarray(box.size, float) / 2
     lo, hi = center - half - clearance * 0.999, center + half + clearance * 0.999
     needs = _segment_hits_box(start, target, lo, hi)
-    # legs through a corner of the grown box must keep at least half the clearance
-    clear_lo, clear_hi = center - half - clearance / 2, center + half + clearance / 2
+    # legs through a corner of the grown box must keep half the clearance, or less where the
+    # start or the target itself is closer to the box than that
+    def box_distance(p):
+        return np.linalg.norm(np.maximum(np.abs(p - center) - half, 0.0), axis=1)
+
+    margin = np.minimum(clearance / 2, 0.9 * np.minimum(box_distance(start),
+                                                        box_distance(target)))[:, None]
+    clear_lo, clear_hi = center - half - margin, center + half + margin
     ax, az = plane_axes
     best = target.copy()
     best_len = np.full(start.shape[0], np.inf)
