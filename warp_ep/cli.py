@@ -172,6 +172,30 @@ def export_mjcf(model_name, out, dt, integrator):
 
 
 @main.command()
+@click.option("--model", "models", multiple=True, default=["arm3"], show_default=True)
+@click.option("--batch", "batches", multiple=True, type=int, default=[1024, 4096],
+              show_default=True)
+@click.option("--steps", type=int, default=1000, show_default=True)
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--workers", "workers", multiple=True, type=int, default=[1], show_default=True)
+@click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32")
+@click.option("--integrator", type=click.Choice(["euler", "rk4"]), default="euler")
+@click.option("--repeats", type=int, default=3, show_default=True)
+@click.option("--vs-mujoco", is_flag=True, help="also time mujoco.rollout on the exported MJCF")
+@click.option("--json", "as_json", is_flag=True, help="(output is always one JSON object per line)")
+def bench(models, batches, steps, device, workers, precision, integrator, repeats, vs_mujoco,
+          as_json):
+    """Instance-steps per second, one JSON line per case."""
+    from .bench import run_bench
+
+    try:
+        run_bench(models, batches, steps, device=device, workers=workers, precision=precision,
+                  integrator=integrator, vs_mujoco=vs_mujoco, repeats=repeats, echo=click.echo)
+    except WarpEPError as err:
+        _fail(err)
+
+
+@main.command()
 @click.option("--out", default="outputs/figures", show_default=True)
 @click.option("--only", multiple=True, help="figure names to make (fig2, fig5_7, fig6)")
 def figures(out, only):

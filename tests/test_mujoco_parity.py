@@ -1,0 +1,59 @@
+"""MuJoCo as the oracle: the exported MJCF, same springs and ramp, RK4 in both."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from warp_ep import mujoco_ref, plan  # noqa: E402
+from warp_ep.batch import Batch, rest_lengths, simulate  # noqa: E402
+from warp_ep.models import get_model  # noqa: E402
+
+ARM = get_model("arm3")
+
+
+def random_reaches(N, seed):
+    rng = np.random.default_rng(seed)
+    targets = np.column_stack([rng.uniform(0.3, 0.55, N), rng.uniform(-0.4, 0.1, N)])
+    ep_q = plan.minimum_energy_posture(ARM, targets).q
+    K = rng.uniform(2e3, 2e4, size=(N, 3))
+    B = rng.uniform(50, 600, size=(N, 3))
+    T = rng.integers(100, 600, size=N)
+    return ep_q, K, B, T
+
+
+@pytest.mark.parametrize("precision, tol", [("float64", 1e-6), ("float32", 1e-3)])
+def test_arm3_matches_mujoco_rk4(precision, tol):
+    N = 4
+    ep_q, K, B, T = random_reaches(N, seed=11)
+    batch = Batch.build(ARM, ep_q, stiffness=K, damping=B, ramp_steps=T)
+    ours = simulate(batch, duration=1.0, dt=1e-3, integrator="rk4", precision=precision,
+                    record_every=10)
+    # the same rest lengths, computed once in float64, drive MuJoCo
+    l_init = rest_lengths(ARM, batch.q_initial, K)
+    l_ep = rest_lengths(ARM, ep_q, K)
+    ref = mujoco_ref.simulate(ARM, batch.q_initial, batch.qd_initial, K, B, l_init, l_ep, T,
+                              steps=1000, dt=1e-3, integrator="RK4", record_every=10)
+    assert np.abs(ref["q"][:, -1] - ref["q"][:, 0]).max() > 0.5  # the arm really moved
+    err = np.abs(ours.q - ref["q"]).max()
+    assert err < tol, err
+
+
+def test_mujoco_parity_without_gravity_and_with_large_velocities():
+    from dataclasses import replace
+
+    model = replace(ARM, gravity=np.zeros(3))
+    rng = np.random.default_rng(4)
+    N = 3
+    q0 = np.clip(ARM.q_initial + rng.uniform(-0.3, 0.3, (N, 3)), ARM.joint_lower,
+                 ARM.joint_upper)
+    qd0 = rng.normal(scale=3.0, size=(N, 3))
+    K = rng.uniform(1e3, 1e4, (N, 3))
+    B = rng.uniform(10, 100, (N, 3))
+    batch = Batch.build(model, q0, q_initial=q0, qd_initial=qd0, stiffness=K, damping=B,
+                        ramp_steps=1, rest_mode="kinematic")
+    ours = simulate(batch, duration=1.0, integrator="rk4", precision="float64", record_every=50)
+    l0 = rest_lengths(model, q0, K, mode="kinematic")
+    ref = mujoco_ref.simulate(model, q0, qd0, K, B, l0, l0, np.ones(N, dtype=int), steps=1000,
+                              record_every=50, gravity=False)
+    assert np.abs(ours.q - ref["q"]).max() < 1e-6

@@ -1,0 +1,88 @@
+"""``warp-ep bench``: instance-steps per second of the simulator, optionally beside MuJoCo.
+
+Each case simulates ``batch`` instances of a model for ``steps`` steps (springs ramping to random
+EPs, no recording but the final frame), after a warm-up run that excludes kernel compilation;
+the figure is the median of ``repeats`` runs. ``workers > 1`` (CPU) uses a persistent process
+pool, each worker holding a contiguous slice of the batch, so process start-up is not timed.
+With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` (CPU) with
+``nthread = workers`` at the same dt, steps and batch, in the same process run.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import statistics
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from .batch import Batch, simulate
+from .models import get_model
+
+
+def bench_batch(model, batch: int, seed: int = 0) -> Batch:
+    rng = np.random.default_rng(seed)
+    ep = rng.uniform(model.joint_lower, model.joint_upper, size=(batch, model.n_dof))
+    ep = model.q_initial + 0.5 * (ep - model.q_initial)
+    return Batch.build(model, ep, ramp_steps=200)
+
+
+def _timed_run(args) -> float:
+    model_name, batch_slice, steps, dt, precision, integrator, device = args
+    model = get_model(model_name)
+    batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
+    t0 = time.perf_counter()
+    simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
+             integrator=integrator, device=device)
+    return time.perf_counter() - t0
+
+
+def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *,
+               device: str = "cpu", workers: int = 1, precision: str = "float32",
+               integrator: str = "euler", dt: float = 1e-3, repeats: int = 3,
+               vs_mujoco: bool = False) -> dict:
+    """One benchmark case as a JSON-ready dict."""
+    model = get_model(model_name)
+    if workers > 1 and device == "cpu":
+        bounds = np.linspace(0, batch, workers + 1).astype(int)
+        jobs = [(model_name, (int(bounds[k]), int(bounds[k + 1])), steps, dt, precision,
+                 integrator, device) for k in range(workers)]
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            list(pool.map(_timed_run, [(*j[:2], 10, *j[3:]) for j in jobs]))  # warm up
+            times = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                list(pool.map(_timed_run, jobs))
+                times.append(time.perf_counter() - t0)
+    else:
+        job = (model_name, (0, batch), steps, dt, precision, integrator, device)
+        _timed_run((*job[:2], 10, *job[3:]))  # compile and warm up
+        times = [_timed_run(job) for _ in range(repeats)]
+    elapsed = statistics.median(times)
+    result = {"model": model_name, "device": device, "batch": batch, "steps": steps,
+              "workers": workers, "precision": precision, "integrator": integrator, "dt": dt,
+              "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
+    if vs_mujoco:
+        from . import mujoco_ref
+
+        rate = mujoco_ref.rollout_benchmark(model, batch, steps, workers, dt=dt)
+        result.update({"mujoco_engine": "rollout", "mujoco_instance_steps_per_s": rate,
+                       "ratio": result["instance_steps_per_s"] / rate})
+    return result
+
+
+def run_bench(models, batches, steps, *, device, workers, precision, integrator, vs_mujoco,
+              repeats, echo=print) -> list[dict]:
+    results = []
+    for model_name in models:
+        for batch in batches:
+            for w in workers:
+                res = bench_case(model_name, batch, steps, device=device, workers=w,
+                                 precision=precision, integrator=integrator, repeats=repeats,
+                                 vs_mujoco=vs_mujoco)
+                echo(json.dumps(res))
+                results.append(res)
+    return results
