@@ -211,5 +211,17 @@ def figures(out, only):
     click.echo(f"index: {out}/index.md")
 
 
+def _register_subcommands() -> None:
+    """Commands defined beside the code they drive."""
+    from .export_command import export_usd_cmd, render_cmd
+    from .sweep.cli import main as sweep_cmd
+
+    main.add_command(export_usd_cmd)
+    main.add_command(render_cmd)
+    main.add_command(sweep_cmd, name="sweep")
+
+
+_register_subcommands()
+
 if __name__ == "__main__":
     main()

@@ -1,0 +1,928 @@
+"""Off-screen pictures of runs with pyvista: stroboscopic posture snapshots and movies.
+
+:func:`strobe` draws one model at several postures in one picture, the way the paper shows its
+results (Gu & Ballard Figs. 5 and 6: the arm reaching, and reaching around a desk; Fig. 9: a
+humanoid walking, seen from two views; Fig. 10: a hand grasping a cylinder). Every body with a
+capsule (``model.capsule_radius > 0``) is drawn as a capsule (a cylinder with hemispherical caps)
+along ``capsule_from -> capsule_to`` in its body frame, placed by the host forward kinematics
+:func:`warp_ep.models.kinematics.body_transforms`; bodies without geometry are not drawn. Nothing
+here knows about a particular model, so a humanoid or a hand is drawn the same way.
+
+:func:`movie` writes a GIF or MP4 of one trajectory, :func:`render_run` both pictures of one
+instance of a run folder, :func:`pick_frames` chooses the snapshot frames.
+
+Conventions
+-----------
+* World frame of the models: z up. Views (``view=``): ``"side"`` looks along +y (the camera on the
+  -y side, +x to the right, z up: the x-z task plane of the planar arm face on, a walk along +x
+  runs to the right), ``"front"`` looks along -x (camera at +x, +y to the right), ``"iso"`` from
+  the front-right and above, in perspective. A 3-vector is a custom camera direction (from the
+  scene towards the camera). A sequence of views draws one row per view, top to bottom (Fig. 9).
+* ``side`` and ``front`` use a parallel (orthographic) projection, like a drawing. Snapshots are
+  coloured by time from light (first) to dark (last), and a later snapshot is drawn in front of an
+  earlier one: each is moved towards the camera by ``k * d`` (``d`` = 2.2 x the largest capsule
+  radius when the view looks along the normal of a planar model's task plane, which does not
+  change a parallel projection; else a hair's breadth, only to break ties between coincident
+  surfaces).
+* ``spacing`` moves snapshot ``k`` by ``k * spacing`` (a scalar is a distance along +x; a
+  3-vector the step itself; a ``(K, 3)`` array one offset per snapshot), to spread postures that
+  would overlap, e.g. walking in place. Trails and targets are not moved.
+* Obstacles use the dicts of :func:`warp_ep.export_usd.export_usd` (``box``: ``center``, ``size``;
+  ``cylinder``: ``center``, ``radius``, ``height``, ``axis``; ``sphere``: ``center``, ``radius``;
+  optional ``color``; ``transform`` is not supported here). The ground is a thin light slab whose
+  top face is ``ground_z`` (default: ``model.meta["ground_z"]`` if the model has it, else just
+  below everything drawn).
+* Title and time caption are set in matplotlib's DejaVu Sans (with Pillow) above and below the
+  3-D picture, which is cropped to the drawing (``crop=True``), so the file size follows the
+  scene's shape; several views are stacked, each cropped on its own.
+* Every file is written atomically: to a temporary file in the target folder, then moved over the
+  target with :func:`os.replace`; on failure the target is left as it was.
+
+Off-screen rendering
+--------------------
+pyvista renders into an off-screen window (``pyvista.OFF_SCREEN = True``). The VTK wheels from
+PyPI (>= 9.4) choose the OpenGL window at run time: X11 when a display is there, else EGL, else
+OSMesa. With no ``DISPLAY`` this module asks for EGL directly (``VTK_DEFAULT_OPENGL_WINDOW=
+vtkEGLRenderWindow``, unless already set) so VTK does not first warn about the missing X server.
+EGL needs the system's libEGL with a Mesa driver (Debian: ``libegl1``, ``libegl-mesa0``,
+``libgl1-mesa-dri``, ``libgbm1``), which renders on the CPU (llvmpipe) without any GPU or X
+server. :func:`rendering_backend` says what is used; a render that produced no picture raises
+:class:`RenderError` naming those packages.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, WarpEPError
+from .models.kinematics import body_transforms, point_world
+from .models.model import Model
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+MOVIE_SUFFIXES = (".gif", ".mp4")
+VIEWS = {
+    # camera direction (from the scene towards the camera), view up, projection
+    "side": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0), "parallel"),
+    "front": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), "parallel"),
+    "iso": ((0.75, -1.0, 0.55), (0.0, 0.0, 1.0), "perspective"),
+}
+BACKGROUND = (1.0, 1.0, 1.0)
+GROUND_COLOR = (0.86, 0.86, 0.84)
+OBSTACLE_COLOR = (0.72, 0.53, 0.36)  # a wooden desk
+TRAIL_COLOR = (0.15, 0.15, 0.15)
+TARGET_COLOR = (0.85, 0.15, 0.15)
+BODY_COLOR = (0.20, 0.38, 0.66)  # the movie's bodies
+SILHOUETTE_COLOR = (0.10, 0.10, 0.15)
+LIGHT_DARK = (0.30, 1.0)  # the span of matplotlib's "Blues" the snapshots use, first to last
+VIEW_ANGLE = 30.0  # degrees, perspective views
+_MARGIN = 0.08  # fraction of the picture left around the scene
+
+
+class RenderError(WarpEPError, RuntimeError):
+    """Off-screen rendering did not work on this machine."""
+
+
+# ---- public API -------------------------------------------------------------------------------
+
+def strobe(model: Model, q_frames, path, *, obstacles=(), view="side", spacing=None, title=None,
+           times=None, trail=None, targets=None, ground=True, ground_z=None, outline=True,
+           crop=True, window_size=(1200, 900), resolution=24) -> Path:
+    """Draw the postures ``q_frames`` (K, n) of ``model`` in one picture at ``path`` (.png/.jpg).
+
+    Parameters
+    ----------
+    q_frames : array (K, n)
+        The snapshot postures, first to last (coloured light to dark), finite.
+    obstacles : sequence of dict
+        Boxes, cylinders and spheres, see the module docstring.
+    view : "side", "front", "iso", a 3-vector, or a sequence of these (one row each)
+    spacing : None, float, (3,) or (K, 3)
+        Offsets of the snapshots, see the module docstring.
+    title : str, optional
+        Printed above the picture.
+    times : array (K,), optional
+        The snapshots' times in s, printed under the picture ("snapshots at t = ... s (light to
+        dark)").
+    trail : array (M, 3), optional
+        A world path to draw as a thin dark line (e.g. the hand path); NaN rows are dropped.
+    targets : array (P, 3) or (3,), optional
+        Points to mark with small red spheres (e.g. reach targets).
+    ground, ground_z : draw the ground slab, and the height of its top face.
+    outline : draw a thin dark outline around every snapshot (keeps overlapping postures apart).
+    crop : trim the background around the drawing (leaving a margin of 3 % of the picture).
+    window_size : (width, height) of the picture in pixels (of each row, for several views).
+    resolution : facets around each capsule.
+
+    Returns the path written.
+    """
+    path = _check_out_path("path", path, IMAGE_SUFFIXES)
+    _check_model(model)
+    q = _check_q("q_frames", q_frames, model, ndim=2)
+    k = q.shape[0]
+    views = _check_views(view)
+    offsets = _snapshot_offsets(spacing, k)
+    times = None if times is None else _check_array("times", times, (k,))
+    trail_pts = None if trail is None else _check_points("trail", trail, drop_nan=True)
+    target_pts = None if targets is None else _check_points("targets", targets)
+    obs = [_check_obstacle(i, o) for i, o in enumerate(_as_list("obstacles", obstacles))]
+    width, height = _check_window(window_size)
+    resolution = _check_resolution(resolution)
+
+    pv = _pyvista()
+    geom = _CapsuleSet(model, resolution)
+    rot, pos = body_transforms(model, q)
+    snap_pts = [geom.world_points(rot[j], pos[j]) + offsets[j] for j in range(k)]
+    cloud = [np.concatenate(snap_pts)] + [_obstacle_corners(o) for o in obs]
+    if trail_pts is not None and len(trail_pts):
+        cloud.append(trail_pts)
+    if target_pts is not None:
+        cloud.append(target_pts)
+    cloud = np.concatenate(cloud)
+    r_max = float(model.capsule_radius.max())
+    extent = float(np.ptp(cloud, axis=0).max()) or 1.0
+    slab = _ground_slab(cloud, extent, _ground_z(model, cloud, ground_z)) if ground else None
+    view_cloud = cloud if slab is None else np.concatenate([cloud, _box_corners(slab)])
+    colors = _time_colors(k)
+    outline = 0.0 if not outline else max(0.1 * float(model.capsule_radius[
+        model.capsule_radius > 0].min()), 0.0015 * extent)
+
+    r_min = float(model.capsule_radius[model.capsule_radius > 0].min())
+    # facets of coincident capsule caps turned by different joint angles cut through each other
+    # by up to the chord sag r (1 - cos(pi / resolution)): a tie-break must clear that
+    sag = r_max * (1 - np.cos(np.pi / resolution))
+    outline = max(0.1 * r_min, 0.0015 * extent) if outline else 0.0
+
+    rows = []
+    for row, (direction, up, projection) in enumerate(views):
+        plotter = pv.Plotter(off_screen=True, window_size=(width, height))
+        try:
+            plotter.set_background(BACKGROUND)
+            layer = 2.2 * r_max if _looks_along_plane_normal(model, direction, projection) \
+                else 3 * sag + 1e-4 * extent
+            toward_camera = np.asarray(direction) / np.linalg.norm(direction)
+            for j in range(k):
+                shift = offsets[j] + j * layer * toward_camera
+                plotter.add_mesh(geom.mesh(rot[j], pos[j], shift), color=colors[j],
+                                 smooth_shading=True, specular=0.25, specular_power=20,
+                                 diffuse=0.85, ambient=0.15, render=False)
+                if outline > 0:  # an "inverted hull": a fattened back-face-only dark copy
+                    plotter.add_mesh(geom.mesh(rot[j], pos[j], shift, inflate=outline),
+                                     color=SILHOUETTE_COLOR, culling="front", lighting=False,
+                                     render=False)
+            front = k * layer * toward_camera  # trail and targets in front of every snapshot
+            _add_scene(plotter, pv, obs,
+                       None if trail_pts is None else trail_pts + front,
+                       None if target_pts is None else target_pts + front,
+                       extent, r_max, slab)
+            _place_camera(plotter, view_cloud, direction, up, projection, width / height)
+            image = _screenshot(plotter)
+        finally:
+            plotter.close()
+        rows.append(_crop(image) if crop else image)
+    text_width = max(r.shape[1] for r in rows)
+    if title:
+        rows.insert(0, _text_strip(str(title), text_width, height=max(24, height // 22)))
+    if times is not None:
+        rows.append(_text_strip(_times_caption(times), text_width, height=max(16, height // 34)))
+    image = _stack_rows(rows)
+    _atomic_write(path, lambda tmp: _write_image(tmp, image))
+    return path
+
+
+def movie(model: Model, t, q, path, *, fps=30, obstacles=(), view="side", trail=None,
+          targets=None, ground=True, ground_z=None, title=None, window_size=(768, 576),
+          resolution=20) -> dict:
+    """Write a movie of the trajectory ``q`` (F, n) at times ``t`` (F,) to ``path`` (.gif/.mp4).
+
+    The movie plays in real time: frame ``k`` shows the posture at ``t[0] + k / fps``, linearly
+    interpolated between recorded frames, for ``k = 0 .. floor((t[-1] - t[0]) * fps)``; each
+    frame prints its time ``t = ... s`` (so no two GIF frames are identical and merged). The
+    camera is fixed and frames the whole motion. ``trail`` (F, 3), given with the frames of ``t``,
+    is drawn up to the current time. MP4 needs the ``imageio-ffmpeg`` package.
+
+    Returns ``{"path", "n_frames", "fps", "seconds"}``.
+    """
+    import time as _time
+
+    t_start = _time.perf_counter()
+    path = _check_out_path("path", path, MOVIE_SUFFIXES)
+    _check_model(model)
+    t = _check_times(t)
+    q = _check_q("q", q, model, ndim=2)
+    if q.shape[0] != t.shape[0]:
+        raise InputError("q", q.shape, f"must have one posture per time: ({t.shape[0]}, n)")
+    fps = _positive_float("fps", fps)
+    views = _check_views(view)
+    if len(views) != 1:
+        raise InputError("view", view, "a movie has one view")
+    direction, up, projection = views[0]
+    trail_pts = None
+    if trail is not None:
+        trail_pts = _check_array("trail", trail, (t.shape[0], 3), finite=False)
+    target_pts = None if targets is None else _check_points("targets", targets)
+    obs = [_check_obstacle(i, o) for i, o in enumerate(_as_list("obstacles", obstacles))]
+    width, height = _check_window(window_size)
+    if path.suffix == ".mp4":
+        width, height = 16 * max(1, round(width / 16)), 16 * max(1, round(height / 16))
+        _ffmpeg()
+    resolution = _check_resolution(resolution)
+
+    n_frames = int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
+    times = np.minimum(t[0] + np.arange(n_frames) / fps, t[-1])
+    qf = np.stack([np.interp(times, t, q[:, i]) for i in range(q.shape[1])], axis=-1)
+    pv = _pyvista()
+    geom = _CapsuleSet(model, resolution)
+    rot, pos = body_transforms(model, qf)
+    all_pts = geom.world_points(rot, pos).reshape(-1, 3)
+    cloud = [all_pts] + [_obstacle_corners(o) for o in obs]
+    if trail_pts is not None:
+        cloud.append(trail_pts[np.all(np.isfinite(trail_pts), axis=1)])
+    if target_pts is not None:
+        cloud.append(target_pts)
+    cloud = np.concatenate(cloud)
+    extent = float(np.ptp(cloud, axis=0).max()) or 1.0
+    r_max = float(model.capsule_radius.max())
+    slab = _ground_slab(cloud, extent, _ground_z(model, cloud, ground_z)) if ground else None
+    view_cloud = cloud if slab is None else np.concatenate([cloud, _box_corners(slab)])
+
+    frames = []
+    plotter = pv.Plotter(off_screen=True, window_size=(width, height))
+    try:
+        plotter.set_background(BACKGROUND)
+        # as in strobe: a planar model seen face on is drawn in front of the obstacles
+        front = np.asarray(direction, float) / np.linalg.norm(direction) * (
+            2.2 * r_max if _looks_along_plane_normal(model, direction, projection) else 0.0)
+        if target_pts is not None:
+            target_pts = target_pts + front
+        if trail_pts is not None:
+            trail_pts = trail_pts + front
+        mesh = geom.mesh(rot[0], pos[0], front)
+        plotter.add_mesh(mesh, color=BODY_COLOR, smooth_shading=True, specular=0.25,
+                         specular_power=20, diffuse=0.85, ambient=0.15, render=False)
+        _add_scene(plotter, pv, obs, None, target_pts, extent, r_max, slab)
+        _place_camera(plotter, view_cloud, direction, up, projection, width / height)
+        if title:
+            plotter.add_text(str(title), position="upper_edge", font_size=12, color="black")
+        clock = plotter.add_text("", position="lower_left", font_size=11, color="black")
+        trail_actor = None
+        for f in range(n_frames):
+            geom.update(mesh, rot[f], pos[f], front)
+            clock.SetText(0, f"t = {times[f]:.2f} s")  # corner 0: lower left
+            if trail_pts is not None:
+                if trail_actor is not None:
+                    plotter.remove_actor(trail_actor, render=False)
+                    trail_actor = None
+                upto = trail_pts[: int(np.searchsorted(t, times[f], side="right"))]
+                upto = upto[np.all(np.isfinite(upto), axis=1)]
+                if len(upto) >= 2:
+                    trail_actor = plotter.add_mesh(pv.lines_from_points(upto),
+                                                   color=TRAIL_COLOR, line_width=2,
+                                                   lighting=False, reset_camera=False, render=False)
+            frames.append(_screenshot(plotter))
+    finally:
+        plotter.close()
+    _atomic_write(path, lambda tmp: _write_movie(tmp, frames, fps))
+    return {"path": path, "n_frames": n_frames, "fps": fps,
+            "seconds": _time.perf_counter() - t_start}
+
+
+def render_run(run_dir, out_dir, *, instance=0, movie_format="gif", make_movie=True,
+               n_snapshots=6, view="side", fps=30) -> list[Path]:
+    """Pictures of one instance of a run folder: ``strobe_<i>.png`` (and ``movie_<i>.<fmt>``).
+
+    The snapshots are chosen by :func:`pick_frames` over the recorded frames up to the last
+    finite one (a diverged instance is drawn until it diverged); the hand path and the target
+    are drawn, and the run's obstacle. ``out_dir`` is created if it does not exist. Returns the
+    paths written.
+    """
+    from .models import get_model
+    from .runfolder import load_run
+
+    try:
+        meta, traj = load_run(run_dir)
+    except InputError as err:
+        raise InputError("run_dir", str(run_dir), err.why) from None
+    try:
+        model = get_model(meta["model"]["name"], **(meta["model"].get("options") or {}))
+    except (KeyError, TypeError) as err:
+        raise InputError("run_dir", str(run_dir), f"run.json has no usable model ({err})") from None
+    n_inst = len(traj)
+    if isinstance(instance, bool) or not isinstance(instance, (int, np.integer)) \
+            or not 0 <= int(instance) < n_inst:
+        raise InputError("instance", instance, f"must be an instance index 0 .. {n_inst - 1}")
+    instance = int(instance)
+    if make_movie and ("." + str(movie_format).lstrip(".")) not in MOVIE_SUFFIXES:
+        raise InputError("movie_format", movie_format, f"must be one of {['gif', 'mp4']}")
+    out = _check_out_dir("out_dir", out_dir)
+
+    q = np.asarray(traj.q[instance], dtype=float)
+    finite = np.all(np.isfinite(q), axis=1)
+    if not finite.any():
+        raise InputError("instance", instance, "has no finite posture to draw")
+    last = int(np.flatnonzero(finite)[-1])
+    t, q = np.asarray(traj.t, float)[: last + 1], q[: last + 1]
+    hand = np.asarray(traj.hand[instance], float)[: last + 1]
+    obstacle = (meta.get("options") or {}).get("obstacle")
+    obstacles = [obstacle] if obstacle else []
+    inst = meta["instances"][instance] if instance < len(meta.get("instances", [])) else {}
+    target = inst.get("target")
+    targets = None if target is None else np.asarray(target, float)[None, :]
+    status = inst.get("status", traj.status_names[instance])
+    err = (inst.get("scores") or {}).get("final_error")
+    label = f"{model.name}, instance {instance} ({status}"
+    label += f", final error {1000 * err:.3g} mm)" if isinstance(err, (int, float)) else ")"
+
+    frames = pick_frames(model, q, n_snapshots)
+    written = [strobe(model, q[frames], out / f"strobe_{instance:04d}.png", obstacles=obstacles,
+                      view=view, title=label, times=t[frames], trail=hand, targets=targets)]
+    if make_movie:
+        info = movie(model, t, q, out / f"movie_{instance:04d}.{str(movie_format).lstrip('.')}",
+                     fps=fps, obstacles=obstacles, view=view, trail=hand, targets=targets,
+                     title=label)
+        written.append(info["path"])
+    return written
+
+
+def pick_frames(model: Model, q, k: int, *, mode="path") -> np.ndarray:
+    """``k`` frame indices of ``q`` (F, n) for a strobe picture, first and last frame included.
+
+    ``mode="path"`` spaces them evenly along the distance travelled by the capsule end points
+    (so a reach that settles early is not drawn as a pile of final postures; the last index is the
+    first frame within 0.5 % of the end of the motion); ``mode="time"`` evenly in frames.
+    """
+    q = _check_q("q", q, model, ndim=2)
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise InputError("k", k, "must be a positive int")
+    n = q.shape[0]
+    if mode not in ("path", "time"):
+        raise InputError("mode", mode, "must be 'path' or 'time'")
+    if k == 1:
+        return np.array([n - 1])
+    if mode == "time" or n <= k:
+        return np.unique(np.rint(np.linspace(0, n - 1, k)).astype(int))
+    rot, pos = body_transforms(model, q)
+    pts = _CapsuleSet.endpoints(model, rot, pos)  # (F, m, 3)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=-1).sum(-1))])
+    if s[-1] <= 0:
+        return np.unique(np.rint(np.linspace(0, n - 1, k)).astype(int))
+    end = int(np.searchsorted(s, 0.995 * s[-1]))
+    idx = np.searchsorted(s[: end + 1], np.linspace(0.0, s[end], k))
+    idx = np.clip(idx, 0, end)
+    idx[0], idx[-1] = 0, end
+    return np.unique(idx)
+
+
+def rendering_backend() -> str:
+    """The OpenGL window class and renderer used off screen, e.g. ``vtkEGLRenderWindow (llvmpipe
+    ...)``; raises :class:`RenderError` if nothing can be rendered."""
+    pv = _pyvista()
+    plotter = pv.Plotter(off_screen=True, window_size=(32, 32))
+    try:
+        plotter.add_mesh(pv.Sphere(), color="black")
+        _screenshot(plotter)
+        win = plotter.ren_win
+        renderer = ""
+        for line in win.ReportCapabilities().splitlines():
+            if "renderer string" in line:
+                renderer = line.split(":", 1)[1].strip()
+        return f"{win.GetClassName()} ({renderer})" if renderer else win.GetClassName()
+    finally:
+        plotter.close()
+
+
+# ---- geometry ---------------------------------------------------------------------------------
+
+class _CapsuleSet:
+    """The capsules of every body as one triangle mesh in body frames, moved per posture."""
+
+    def __init__(self, model: Model, resolution: int):
+        pv = _pyvista()
+        self.model = model
+        points, normals, faces, bodies = [], [], [], []
+        n_points = 0
+        for i in range(model.n_dof):
+            r = float(model.capsule_radius[i])
+            if r <= 0:
+                continue
+            a = np.asarray(model.capsule_from[i], float)
+            b = np.asarray(model.capsule_to[i], float)
+            d = b - a
+            length = float(np.linalg.norm(d))
+            direction = d / length if length > 0 else np.array([1.0, 0.0, 0.0])
+            cap = pv.Capsule(center=(a + b) / 2, direction=direction, radius=r,
+                             cylinder_length=length, resolution=resolution)
+            cap = cap.triangulate().clean().compute_normals(auto_orient_normals=True,
+                                                             split_vertices=False)
+            tri = np.asarray(cap.faces).reshape(-1, 4)[:, 1:]
+            points.append(np.asarray(cap.points, float))
+            normals.append(np.asarray(cap.point_data["Normals"], float))
+            faces.append(tri + n_points)
+            bodies.append(np.full(cap.n_points, i))
+            n_points += cap.n_points
+        if not points:
+            raise InputError("model", model.name, "has no body with a capsule to draw")
+        self.points = np.concatenate(points)
+        self.normals = np.concatenate(normals)
+        self.body = np.concatenate(bodies)
+        tri = np.concatenate(faces)
+        self.faces = np.column_stack([np.full(len(tri), 3), tri]).ravel()
+        self._pv = pv
+
+    def world_points(self, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """Mesh points (..., P, 3) for body rotations (..., n, 3, 3) and origins (..., n, 3)."""
+        r = rot[..., self.body, :, :]
+        return np.einsum("...pij,pj->...pi", r, self.points) + pos[..., self.body, :]
+
+    def mesh(self, rot: np.ndarray, pos: np.ndarray, offset=None, inflate: float = 0.0):
+        mesh = self._pv.PolyData(self.points.copy(), self.faces.copy())
+        self.update(mesh, rot, pos, offset, inflate)
+        return mesh
+
+    def update(self, mesh, rot: np.ndarray, pos: np.ndarray, offset=None,
+               inflate: float = 0.0) -> None:
+        normals = np.einsum("pij,pj->pi", rot[self.body], self.normals)
+        pts = self.world_points(rot, pos) + inflate * normals
+        if offset is not None:
+            pts = pts + np.asarray(offset, float)
+        mesh.points = pts
+        mesh.point_data["Normals"] = normals
+        mesh.point_data.active_normals_name = "Normals"
+
+    @staticmethod
+    def endpoints(model: Model, rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """World capsule end points (..., 2 m, 3) of the m bodies with geometry."""
+        out = []
+        for i in np.flatnonzero(model.capsule_radius > 0):
+            out.append(point_world(rot, pos, int(i), model.capsule_from[i]))
+            out.append(point_world(rot, pos, int(i), model.capsule_to[i]))
+        return np.stack(out, axis=-2)
+
+
+def _obstacle_mesh(pv, o: dict):
+    c = o["center"]
+    if o["kind"] == "box":
+        s = o["size"]
+        return pv.Box(bounds=(c[0] - s[0] / 2, c[0] + s[0] / 2, c[1] - s[1] / 2, c[1] + s[1] / 2,
+                              c[2] - s[2] / 2, c[2] + s[2] / 2))
+    if o["kind"] == "cylinder":
+        axis = np.eye(3)["XYZ".index(o["axis"])]
+        return pv.Cylinder(center=c, direction=axis, radius=o["radius"], height=o["height"],
+                           resolution=48)
+    return pv.Sphere(center=c, radius=o["radius"], theta_resolution=36, phi_resolution=24)
+
+
+def _obstacle_corners(o: dict) -> np.ndarray:
+    c = o["center"]
+    if o["kind"] == "box":
+        half = o["size"] / 2
+    elif o["kind"] == "cylinder":
+        half = np.full(3, o["radius"])
+        half["XYZ".index(o["axis"])] = o["height"] / 2
+    else:
+        half = np.full(3, o["radius"])
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    return c + signs * half
+
+
+def _add_scene(plotter, pv, obs, trail, targets, extent, r_max, slab) -> None:
+    for o in obs:
+        plotter.add_mesh(_obstacle_mesh(pv, o), color=o["color"], specular=0.1, ambient=0.2,
+                         smooth_shading=o["kind"] != "box", reset_camera=False, render=False)
+    if trail is not None and len(trail) >= 2:
+        plotter.add_mesh(pv.lines_from_points(trail), color=TRAIL_COLOR, line_width=2,
+                         lighting=False, reset_camera=False, render=False)
+    if targets is not None:
+        radius = max(0.6 * r_max, 0.008 * extent)
+        for p in targets:
+            plotter.add_mesh(pv.Sphere(center=p, radius=radius), color=TARGET_COLOR,
+                             smooth_shading=True, reset_camera=False, render=False)
+    if slab is not None:
+        plotter.add_mesh(pv.Box(bounds=slab), color=GROUND_COLOR, ambient=0.3, diffuse=0.7,
+                         reset_camera=False, render=False)
+
+
+def _ground_slab(cloud: np.ndarray, extent: float, ground_z: float) -> tuple:
+    """Bounds of the ground slab: under everything drawn, a little wider; top face at ground_z."""
+    lo, hi = cloud.min(axis=0), cloud.max(axis=0)
+    pad, thick = 0.1 * extent, 0.01 * extent
+    return (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad, ground_z - thick, ground_z)
+
+
+def _box_corners(bounds) -> np.ndarray:
+    x0, x1, y0, y1, z0, z1 = bounds
+    return np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)], float)
+
+
+def _ground_z(model: Model, cloud: np.ndarray, ground_z) -> float:
+    if ground_z is not None:
+        return _finite_float("ground_z", ground_z)
+    if "ground_z" in model.meta:
+        return float(model.meta["ground_z"])
+    lo, hi = cloud[:, 2].min(), cloud[:, 2].max()
+    return float(lo - 0.03 * max(hi - lo, 1e-3))
+
+
+def _time_colors(k: int) -> list[tuple[float, float, float]]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["Blues"]
+    values = np.linspace(*LIGHT_DARK, k) if k > 1 else [LIGHT_DARK[1]]
+    return [tuple(float(c) for c in cmap(v)[:3]) for v in values]
+
+
+def _times_caption(times) -> str:
+    k = len(times)
+    shown = [f"{t:.2f}" for t in times] if k <= 10 else \
+        [f"{times[0]:.2f}", f"{times[1]:.2f}", "...", f"{times[-1]:.2f}"]
+    return f"snapshots at t = {', '.join(shown)} s (light to dark)"
+
+
+def _text_strip(text: str, width: int, height: int) -> np.ndarray:
+    """A line of black text, centred on a strip of background colour ``height`` px tall (the
+    text's cap height is about half of it), in matplotlib's DejaVu Sans."""
+    from matplotlib import font_manager
+    from PIL import Image, ImageDraw, ImageFont
+
+    size = max(8, int(0.62 * height))
+    try:
+        font = ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size)
+    except OSError:
+        font = ImageFont.load_default()
+    bg = tuple(int(round(255 * c)) for c in BACKGROUND)
+    probe = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    box = probe.textbbox((0, 0), text, font=font)
+    w = max(width, box[2] - box[0] + 2 * size)
+    strip = Image.new("RGB", (w, int(1.5 * height)), bg)
+    draw = ImageDraw.Draw(strip)
+    draw.text((w / 2, strip.height / 2), text, font=font, fill=(0, 0, 0), anchor="mm")
+    return np.asarray(strip)
+
+
+def _looks_along_plane_normal(model: Model, direction, projection) -> bool:
+    if model.planar_axes is None or projection != "parallel":
+        return False
+    normal = np.ones(3)
+    normal[list(model.planar_axes)] = 0.0
+    d = np.asarray(direction, float)
+    return bool(abs(d @ normal) / np.linalg.norm(d) > 0.999)
+
+
+def _place_camera(plotter, cloud, direction, up, projection, aspect) -> None:
+    """Aim the current renderer's camera so that every point of ``cloud`` is in the picture."""
+    back = np.asarray(direction, float)
+    back = back / np.linalg.norm(back)
+    forward = -back
+    right = np.cross(forward, up)
+    if np.linalg.norm(right) < 1e-9:  # looking straight up or down: pick another up
+        right = np.cross(forward, (0.0, 1.0, 0.0))
+    right /= np.linalg.norm(right)
+    view_up = np.cross(right, forward)
+    x, y, z = cloud @ right, cloud @ view_up, cloud @ forward
+    cx, cy, cz = (x.min() + x.max()) / 2, (y.min() + y.max()) / 2, (z.min() + z.max()) / 2
+    half_w = max((x.max() - x.min()) / 2, 1e-3)
+    half_h = max((y.max() - y.min()) / 2, 1e-3)
+    half_d = max((z.max() - z.min()) / 2, 1e-3)
+    scale = max(half_h, half_w / aspect) / (1 - 2 * _MARGIN)
+    focal = cx * right + cy * view_up + cz * forward
+    cam = plotter.camera
+    if projection == "parallel":
+        cam.parallel_projection = True
+        cam.parallel_scale = scale
+        distance = 4 * half_d + 4 * scale
+    else:
+        cam.parallel_projection = False
+        cam.view_angle = VIEW_ANGLE
+        distance = scale / np.tan(np.radians(VIEW_ANGLE / 2)) + half_d
+    cam.focal_point = tuple(focal)
+    cam.position = tuple(focal + distance * back)
+    cam.up = tuple(view_up)
+    plotter.renderer.ResetCameraClippingRange()
+
+
+# ---- rendering plumbing -----------------------------------------------------------------------
+
+def _pyvista():
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    return pv
+
+
+def _screenshot(plotter) -> np.ndarray:
+    try:
+        plotter.render()
+        image = plotter.screenshot(None, return_img=True)
+    except Exception as exc:  # VTK raises assorted errors when it has no OpenGL context
+        raise RenderError(_no_gl(f"{type(exc).__name__}: {exc}")) from exc
+    image = np.asarray(image)
+    if image.ndim != 3 or image.size == 0 or float(image.std()) == 0.0:
+        raise RenderError(_no_gl("the rendered picture is blank"))
+    return image[..., :3].copy()
+
+
+def _stack_rows(rows: list[np.ndarray]) -> np.ndarray:
+    """Stack pictures top to bottom, each centred on a background-coloured canvas."""
+    if len(rows) == 1:
+        return rows[0]
+    width = max(r.shape[1] for r in rows)
+    bg = (np.asarray(BACKGROUND) * 255).astype(np.uint8)
+    out = []
+    for r in rows:
+        canvas = np.empty((r.shape[0], width, 3), dtype=np.uint8)
+        canvas[:] = bg
+        left = (width - r.shape[1]) // 2
+        canvas[:, left:left + r.shape[1]] = r
+        out.append(canvas)
+    return np.concatenate(out, axis=0)
+
+
+def _crop(image: np.ndarray, margin: float = 0.03) -> np.ndarray:
+    """Trim rows and columns of pure background colour, keeping a margin."""
+    bg = np.asarray(BACKGROUND) * 255
+    ink = np.any(np.abs(image.astype(float) - bg) > 8, axis=-1)
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if not len(rows):
+        return image
+    pad = int(round(margin * max(image.shape[:2])))
+    r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, image.shape[0])
+    c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, image.shape[1])
+    return np.ascontiguousarray(image[r0:r1, c0:c1])
+
+
+def _no_gl(why: str) -> str:
+    return (f"off-screen rendering failed ({why}); pyvista/VTK needs an OpenGL driver: on Debian "
+            "install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 (EGL, CPU rendering) or "
+            "libosmesa6, or run under a display")
+
+
+def _write_image(tmp: str, image: np.ndarray) -> None:
+    import imageio.v3 as iio
+
+    ext = os.path.splitext(tmp)[1]
+    iio.imwrite(tmp, image, extension=ext)
+
+
+def _write_movie(tmp: str, frames: list[np.ndarray], fps: float) -> None:
+    ext = os.path.splitext(tmp)[1]
+    if ext == ".gif":
+        from PIL import Image
+
+        images = [Image.fromarray(f).quantize(colors=255, method=Image.Quantize.MEDIANCUT,
+                                              dither=Image.Dither.NONE) for f in frames]
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=max(10, int(round(1000 / fps))), loop=0, optimize=False)
+    else:
+        import imageio.v2 as iio2
+
+        with iio2.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                             quality=7, pixelformat="yuv420p", macro_block_size=16) as writer:
+            for f in frames:
+                writer.append_data(f)
+
+
+def _ffmpeg() -> None:
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        raise InputError("path", ".mp4", "MP4 needs the imageio-ffmpeg package (pip install "
+                                         "imageio-ffmpeg); write a .gif instead") from None
+
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError("path", str(path), f"could not write: {exc}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+# ---- validation -------------------------------------------------------------------------------
+
+def _check_out_path(field: str, path, suffixes) -> Path:
+    try:
+        text = os.fspath(path)
+    except TypeError:
+        raise InputError(field, path, "must be a file path (str or os.PathLike)") from None
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    p = Path(text)
+    if p.suffix.lower() not in suffixes:
+        raise InputError(field, text, f"extension must be one of {list(suffixes)}")
+    p = Path(os.path.abspath(p))
+    if p.is_dir():
+        raise InputError(field, text, "is a directory")
+    if not p.parent.is_dir():
+        raise InputError(field, text, f"parent directory {str(p.parent)!r} does not exist")
+    if not os.access(p.parent, os.W_OK | os.X_OK):
+        raise InputError(field, text, f"parent directory {str(p.parent)!r} is not writable")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(field, text, "exists and is not writable")
+    return p
+
+
+def _check_out_dir(field: str, out_dir) -> Path:
+    try:
+        p = Path(os.path.abspath(os.fspath(out_dir)))
+    except TypeError:
+        raise InputError(field, out_dir, "must be a folder path") from None
+    if p.exists() and not p.is_dir():
+        raise InputError(field, str(out_dir), "exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(field, str(out_dir), f"cannot create the folder: {exc}") from None
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise InputError(field, str(out_dir), "is not writable")
+    return p
+
+
+def _check_model(model) -> None:
+    if not isinstance(model, Model):
+        raise InputError("model", model, "must be a warp_ep Model (see warp_ep.models.get_model)")
+
+
+def _check_q(field: str, q, model: Model, ndim: int) -> np.ndarray:
+    try:
+        arr = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field, q, "must be a numeric array (K, n)") from None
+    if arr.ndim == 1 and ndim == 2:
+        arr = arr[None, :]
+    if arr.ndim != ndim or arr.shape[0] < 1 or arr.shape[-1] != model.n_dof:
+        raise InputError(field, arr.shape, f"shape must be (K, {model.n_dof}) = (frames, n_dof)")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(field, arr.shape, "must be finite (found NaN or inf: a diverged run?)")
+    return arr
+
+
+def _check_times(t) -> np.ndarray:
+    arr = _check_array("t", t, None)
+    if arr.ndim != 1 or arr.shape[0] < 1:
+        raise InputError("t", arr.shape, "must be a non-empty 1-D array of times")
+    if arr.shape[0] > 1 and not np.all(np.diff(arr) > 0):
+        raise InputError("t", arr, "must be strictly increasing")
+    return arr
+
+
+def _check_array(field: str, value, shape, finite: bool = True) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field, value, "must be a numeric array") from None
+    if shape is not None and arr.shape != tuple(shape):
+        raise InputError(field, arr.shape, f"shape must be {tuple(shape)}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise InputError(field, value, "must be finite")
+    return arr
+
+
+def _check_points(field: str, value, drop_nan: bool = False) -> np.ndarray:
+    arr = _check_array(field, value, None, finite=False)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InputError(field, arr.shape, "must be world points (M, 3)")
+    if drop_nan:
+        arr = arr[np.all(np.isfinite(arr), axis=1)]
+    elif not np.all(np.isfinite(arr)):
+        raise InputError(field, value, "must be finite")
+    return arr
+
+
+def _check_views(view) -> list[tuple]:
+    if isinstance(view, str) or (isinstance(view, (Sequence, np.ndarray))
+                                 and len(view) == 3 and not isinstance(view[0], str)
+                                 and np.ndim(view[0]) == 0):
+        views = [view]
+    elif isinstance(view, (Sequence, np.ndarray)) and len(view) >= 1:
+        views = list(view)
+    else:
+        raise InputError("view", view,
+                         f"must be one of {list(VIEWS)}, a 3-vector or a list of them")
+    out = []
+    for v in views:
+        if isinstance(v, str):
+            if v not in VIEWS:
+                raise InputError("view", v, f"must be one of {list(VIEWS)} or a 3-vector")
+            out.append(VIEWS[v])
+            continue
+        try:
+            d = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("view", v, f"must be one of {list(VIEWS)} or a 3-vector") from None
+        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+            raise InputError("view", v, "a camera direction must be a finite non-zero 3-vector")
+        out.append((tuple(d), (0.0, 0.0, 1.0), "perspective"))
+    return out
+
+
+def _snapshot_offsets(spacing, k: int) -> np.ndarray:
+    if spacing is None:
+        return np.zeros((k, 3))
+    try:
+        arr = np.asarray(spacing, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("spacing", spacing, "must be a number, a 3-vector or (K, 3)") from None
+    if not np.all(np.isfinite(arr)):
+        raise InputError("spacing", spacing, "must be finite")
+    steps = np.arange(k)[:, None]
+    if arr.ndim == 0:
+        return steps * np.array([float(arr), 0.0, 0.0])
+    if arr.shape == (3,):
+        return steps * arr
+    if arr.shape == (k, 3):
+        return arr
+    raise InputError("spacing", arr.shape, f"must be a number, a 3-vector or ({k}, 3)")
+
+
+def _check_window(size) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise InputError("window_size", size, "must be (width, height) in pixels") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise InputError("window_size", size, "width and height must be 16 .. 8192 pixels")
+    return w, h
+
+
+def _check_resolution(resolution) -> int:
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) \
+            or not 6 <= resolution <= 256:
+        raise InputError("resolution", resolution, "must be an int in 6 .. 256")
+    return int(resolution)
+
+
+def _positive_float(field: str, value) -> float:
+    v = _finite_float(field, value)
+    if v <= 0:
+        raise InputError(field, value, "must be > 0")
+    return v
+
+
+def _finite_float(field: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, "must be a number") from None
+    if not np.isfinite(v):
+        raise InputError(field, value, "must be finite")
+    return v
+
+
+def _as_list(field: str, value) -> list:
+    if value is None:
+        return []
+    if isinstance(value, dict):
+        return [value]
+    if isinstance(value, (list, tuple)):
+        return list(value)
+    raise InputError(field, value, "must be a list of obstacle dicts")
+
+
+def _check_obstacle(k: int, o) -> dict:
+    field = f"obstacles[{k}]"
+    if not isinstance(o, dict):
+        raise InputError(field, o, "must be a dict with a 'kind'")
+    kind = o.get("kind")
+    if kind not in ("box", "cylinder", "sphere"):
+        raise InputError(f"{field}.kind", kind, "must be 'box', 'cylinder' or 'sphere'")
+    if o.get("transform") is not None:
+        raise InputError(f"{field}.transform", "...", "moving obstacles are not drawn yet")
+    out = {"kind": kind, "center": _vec3(f"{field}.center", o.get("center", (0, 0, 0))),
+           "color": tuple(_vec3(f"{field}.color", o.get("color", OBSTACLE_COLOR)))}
+    if kind == "box":
+        out["size"] = _vec3(f"{field}.size", o.get("size"), positive=True)
+    else:
+        out["radius"] = _positive_float(f"{field}.radius", o.get("radius"))
+    if kind == "cylinder":
+        out["height"] = _positive_float(f"{field}.height", o.get("height"))
+        axis = str(o.get("axis", "Z")).upper()
+        if axis not in ("X", "Y", "Z"):
+            raise InputError(f"{field}.axis", o.get("axis"), "must be 'X', 'Y' or 'Z'")
+        out["axis"] = axis
+    return out
+
+
+def _vec3(field: str, value, positive: bool = False) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field, value, "must be 3 numbers") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or (positive and np.any(arr <= 0)):
+        raise InputError(field, value, "must be 3 finite" + (" positive" if positive else "")
+                         + " numbers")
+    return arr
+
