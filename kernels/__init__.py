@@ -32,7 +32,7 @@ PRECISIONS = {"float32": wp.float32, "float64": wp.float64}
 def get_kernels(precision: str = "float32") -> SimpleNamespace:
     """All kernels, funcs, structs and types for ``precision`` ("float32" or "float64")."""
     scalar = PRECISIONS[precision]
-    types = make_types(scalar)
+    types = make_types(scalar, precision)
     spatial = make_spatial(types)
     structs = make_structs(types)
     kin = make_kinematics(types, spatial, structs)

@@ -55,7 +55,7 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
     def clamp_to_limits(m: ModelArrays, value: scalar, j: int):
         return wp.clamp(value, m.joint_lower[j], m.joint_upper[j])
 
-    @wp.kernel
+    @T.kernel("planning")
     def torres_zipser(m: ModelArrays, target: wp.array(dtype=vec3), beta0: scalar,
                       tol: scalar, s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
                       path: wp.array3d(dtype=scalar), n_iters: wp.array(dtype=wp.int32),
@@ -127,7 +127,7 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                 v = v - w.hess[i, k, r] * w.step[i, k]
             w.step[i, r] = v / w.hess[i, r, r]
 
-    @wp.kernel
+    @T.kernel("planning")
     def energy_min(m: ModelArrays, target: wp.array(dtype=vec3), rho: scalar, mu0: scalar,
                    inner_iters: int, s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
                    path: wp.array3d(dtype=scalar), residual: wp.array(dtype=scalar),

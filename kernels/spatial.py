@@ -20,9 +20,17 @@ from types import SimpleNamespace
 import warp as wp
 
 
-def make_types(scalar) -> SimpleNamespace:
-    """The vector and matrix types of one precision."""
+def make_types(scalar, precision: str) -> SimpleNamespace:
+    """The vector and matrix types of one precision, and ``kernel(stage)``, the decorator every
+    kernel of that precision uses: one Warp module per (stage, precision), so that a run loads
+    only the precision it needs, and no backward (adjoint) code, which nothing here uses."""
+
+    def kernel(stage: str):
+        return wp.kernel(enable_backward=False, module=f"warp_ep_{stage}_{precision}")
+
     return SimpleNamespace(
+        precision=precision,
+        kernel=kernel,
         scalar=scalar,
         vec3=wp.types.vector(3, scalar),
         vec6=wp.types.vector(6, scalar),

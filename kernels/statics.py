@@ -37,7 +37,7 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
         unit = wp.normalize(b - a)
         return wp.dot(unit, kin.point_jacobian_column(m, i, m.spring_dof[k], b, s))
 
-    @wp.kernel
+    @T.kernel("statics")
     def spring_lengths(m: ModelArrays, q: wp.array2d(dtype=scalar), s: Scratch,
                        out: wp.array2d(dtype=scalar)):
         i = wp.tid()
@@ -45,7 +45,7 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
         for k in range(m.n_springs):
             out[i, k] = springs.spring_length(m, i, k, s)
 
-    @wp.kernel
+    @T.kernel("statics")
     def hold_rest_lengths(m: ModelArrays, q: wp.array2d(dtype=scalar),
                           stiffness: wp.array2d(dtype=scalar), spring_mode: int,
                           s: Scratch, out: wp.array2d(dtype=scalar)):
@@ -65,14 +65,14 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
             else:
                 out[i, k] = q[i, j] - load / stiffness[i, k]
 
-    @wp.kernel
+    @T.kernel("statics")
     def end_effector(m: ModelArrays, q: wp.array2d(dtype=scalar), s: Scratch,
                      out: wp.array(dtype=vec3)):
         i = wp.tid()
         kin.forward_kinematics(m, i, q, s)
         out[i] = kin.world_point(i, m.ee_body, m.ee_point, s)
 
-    @wp.kernel
+    @T.kernel("statics")
     def generalized_gravity(m: ModelArrays, q: wp.array2d(dtype=scalar), s: Scratch,
                             out: wp.array2d(dtype=scalar)):
         i = wp.tid()

@@ -109,7 +109,9 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
 
     @wp.func
     def rk4_step(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int):
-        """Classical fourth-order Runge-Kutta on (q, qd)."""
+        """Classical fourth-order Runge-Kutta on (q, qd): stage weights 1, 2, 2, 1, the next
+        stage at h/2, h/2, h. The stages run in a loop (not unrolled) so that the dynamics are
+        compiled once, which keeps CUDA compile times short."""
         h = p.dt
         half = scalar(0.5) * h
         for j in range(m.n_dof):
@@ -117,10 +119,18 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
             w.qd_stage[i, j] = x.qd[i, j]
             w.sum_v[i, j] = scalar(0.0)
             w.sum_a[i, j] = scalar(0.0)
-        rk4_stage(m, p, x, w, s, i, scalar(1.0), half, 0)
-        rk4_stage(m, p, x, w, s, i, scalar(2.0), half, 0)
-        rk4_stage(m, p, x, w, s, i, scalar(2.0), h, 0)
-        rk4_stage(m, p, x, w, s, i, scalar(1.0), h, 1)
+        n_stages = int(4)
+        for stage in range(n_stages):
+            weight = scalar(2.0)
+            if stage == 0 or stage == 3:
+                weight = scalar(1.0)
+            next_h = h
+            if stage < 2:
+                next_h = half
+            last = int(0)
+            if stage == 3:
+                last = 1
+            rk4_stage(m, p, x, w, s, i, weight, next_h, last)
         sixth = h / scalar(6.0)
         for j in range(m.n_dof):
             x.q[i, j] = x.q[i, j] + sixth * w.sum_v[i, j]
@@ -166,13 +176,13 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
         for c in range(3):
             r.hand[i, frame, c] = hand[c]
 
-    @wp.kernel
+    @T.kernel("step")
     def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):
         i = wp.tid()
         update_rest_lengths(p, x, i)
         record_frame(m, p, x, r, s, i, 0)
 
-    @wp.kernel
+    @T.kernel("step")
     def simulate(m: ModelArrays, p: Params, x: State, r: Recorder, w: Work, s: Scratch,
                  num_steps: int, integrator: int):
         i = wp.tid()
@@ -195,7 +205,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
                 if frame < r.n_frames:
                     record_frame(m, p, x, r, s, i, frame)
 
-    @wp.kernel
+    @T.kernel("step")
     def accelerations(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch):
         """w.qdd at the current state and rest lengths (no time step)."""
         i = wp.tid()
