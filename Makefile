@@ -13,8 +13,11 @@ $(BIN)/.installed: pyproject.toml
 .PHONY: run test test-slow install
 install: $(BIN)/.installed
 
+# The main job: a 10,000-instance K x B x target sweep of 3-DOF reaches, then its report.
+# A finished store is not redone; an interrupted one resumes (--resume).
 run: $(BIN)/.installed
-	$(BIN)/warp-ep reach --out outputs/reach
+	$(BIN)/warp-ep sweep sweeps/reach_grid.toml --out outputs/reach_grid.zarr --resume
+	$(BIN)/warp-ep report outputs/reach_grid.zarr
 
 test: $(BIN)/.installed
 	$(BIN)/python -m pytest

@@ -211,6 +211,36 @@ def figures(out, only):
     click.echo(f"index: {out}/index.md")
 
 
+@main.command()
+@click.argument("store")
+@click.option("--out", default=None, help="report folder (default: STORE_report next to it)")
+@click.option("--top", type=int, default=10, show_default=True)
+@click.option("--by", default="composite", show_default=True, help="score to rank by")
+def report(store, out, top, by):
+    """Heat maps, best instances and failure counts of the sweep STORE (PNG + report.md)."""
+    from .sweep.report import make_report
+
+    try:
+        folder = make_report(store, out, top=top, by=by)
+    except WarpEPError as err:
+        _fail(err)
+    click.echo(f"report: {folder}/report.md")
+
+
+@main.command("export-table")
+@click.argument("store")
+@click.argument("out")
+def export_table_cmd(store, out):
+    """Write the per-instance table of the sweep STORE as OUT.csv or OUT.parquet."""
+    from .sweep import export_table
+
+    try:
+        path = export_table(store, out)
+    except WarpEPError as err:
+        _fail(err)
+    click.echo(f"wrote {path}")
+
+
 def _register_subcommands() -> None:
     """Commands defined beside the code they drive."""
     from .export_command import export_usd_cmd, render_cmd

@@ -20,9 +20,9 @@ PRECISIONS = ("float32", "float64")
 def _warp():
     import warp as wp
 
+    # no start-up banner and no per-module load lines (warnings and errors still show)
     wp.config.quiet = True
-    # Warp prints a CUDA-driver warning on machines without a GPU; it is not an error here.
-    os.environ.setdefault("WARP_CUDA_WARNINGS", "0")
+    wp.config.log_level = wp.LOG_WARNING
     wp.init()
     return wp
 

@@ -1,0 +1,157 @@
+"""Sweep tasks ``reach`` and ``via-reach``: the 3-DOF arm reaching, scored per instance.
+
+Each instance: plan the minimum-energy EP for ``target`` (plus a via-point EP around a desk for
+``via-reach``), add ``ep_offset`` to the planned EP (an EP variation), ramp the springs with
+stiffness ``K * K_scale`` and damping ``B * B_scale`` (per spring: shoulder, elbow, wrist) over
+``T`` seconds, simulate ``duration`` seconds, and score the hand trajectory
+(:func:`warp_ep.scores.score_reach`) plus the composite score (:func:`reach_composite`).
+Unreachable targets are simulated towards the planner's closest posture and flagged
+``reachable = 0``.
+
+Instances whose string or timing parameters differ (model options, integrator, duration, dt)
+are run as separate batches; everything else is per instance inside one batched simulation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .sweep.tasks import STATUS_DOC, ParamSpec, Task, register_task
+
+SCORE_OUTPUTS = {
+    "final_error": "distance of the hand from the target at the end, m",
+    "settling_time": "time after which the hand stays within 1 cm of the target, s (NaN: never)",
+    "overshoot": "largest excursion past the target along the reach direction, m",
+    "speed_peaks": "number of peaks of the hand speed profile (-1: diverged)",
+    "path_length_ratio": "hand path length / straight-line distance (1 = straight)",
+    "linearity_index": "max perpendicular deviation from the chord / chord length",
+    "peak_mean_speed_ratio": "peak / mean hand speed (minimum jerk: 1.875)",
+    "peak_time_fraction": "time of peak speed / movement duration (minimum jerk: 0.5)",
+    "minjerk_rmse": "RMSE of the speed profile against minimum jerk, / its peak speed",
+    "ldlj": "log dimensionless jerk (minimum jerk: -6.58)",
+    "sparc": "spectral arc length of the speed profile (minimum jerk: -1.40)",
+    "movement_time": "movement duration between onset and offset, s",
+    "peak_speed": "peak hand speed, m/s",
+    "composite": "composite human-likeness score, lower is better (warp_ep.scores.composite)",
+    "reachable": "1 if the planner put the hand on the target (within 1 mm), else 0",
+    "plan_residual": "distance the planned EP posture leaves to the target, m",
+}
+
+
+def _reach_params(via: bool) -> dict[str, ParamSpec]:
+    params = {
+        "model": ParamSpec("model", "str", "arm3", doc="model name"),
+        "K": ParamSpec("K", "float", 10000.0, 1.0, 1e7, doc="spring stiffness, N/m"),
+        "B": ParamSpec("B", "float", 470.0, 0.0, 1e5, doc="spring damping, N s/m"),
+        "K_scale": ParamSpec("K_scale", "float", (1.0, 1.0, 1.0), 1e-3, 1e3, shape=(3,),
+                             doc="per-spring factor on K (shoulder, elbow, wrist)"),
+        "B_scale": ParamSpec("B_scale", "float", (1.0, 1.0, 1.0), 0.0, 1e3, shape=(3,),
+                             doc="per-spring factor on B (shoulder, elbow, wrist)"),
+        "T": ParamSpec("T", "float", 0.6, 1e-3, 20.0, doc="ramp duration of Eq. 8, s"),
+        "target": ParamSpec("target", "float", (0.45, -0.15), -2.0, 2.0, shape=(2,),
+                            doc="hand target (x, z) in the arm's plane, m from the shoulder"),
+        "ep_offset": ParamSpec("ep_offset", "float", (0.0, 0.0, 0.0), -1.0, 1.0, shape=(3,),
+                               doc="added to the planned EP posture, rad"),
+        "q_start": ParamSpec("q_start", "float", (-80 * np.pi / 180, 20 * np.pi / 180,
+                                                  10 * np.pi / 180), -3.2, 3.2, shape=(3,),
+                             doc="initial posture, rad"),
+        "duration": ParamSpec("duration", "float", 1.5, 1e-3, 60.0, doc="simulated time, s"),
+        "dt": ParamSpec("dt", "float", 1e-3, 1e-5, 1e-2, doc="time step, s"),
+        "integrator": ParamSpec("integrator", "str", "euler", doc="euler or rk4"),
+        "rest_mode": ParamSpec("rest_mode", "str", "hold", doc="hold or kinematic"),
+    }
+    if via:
+        params["desk_center"] = ParamSpec("desk_center", "float", (0.62, -0.25), -2.0, 2.0,
+                                          shape=(2,), doc="desk centre (x, z), m")
+        params["desk_size"] = ParamSpec("desk_size", "float", (0.3, 0.04), 1e-3, 2.0,
+                                        shape=(2,), doc="desk size (x, z), m")
+        params["clearance"] = ParamSpec("clearance", "float", 0.12, 1e-3, 1.0,
+                                        doc="via-point distance from the desk, m")
+        params["switch_tol"] = ParamSpec("switch_tol", "float", 0.03, 1e-4, 1.0,
+                                         doc="||q - q_via|| that sets the final EP, rad")
+    return params
+
+
+def _groups(params: dict, keys: tuple[str, ...]):
+    """Indices of instances sharing the values of ``keys`` (strings and timing)."""
+    combos = np.rec.fromarrays([np.asarray(params[k]) for k in keys], names=list(keys))
+    _, inverse = np.unique(combos, return_inverse=True)
+    for g in np.unique(inverse):
+        yield np.flatnonzero(inverse == g)
+
+
+def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: bool = False):
+    from .batch import Batch, simulate
+    from .models import get_model
+    from .plan import Box, plan_reach, targets_to_world
+    from .scores import reach_composite, score_reach
+
+    N = len(params["K"])
+    out = {k: np.full(N, np.nan) for k in SCORE_OUTPUTS}
+    out["status"] = np.zeros(N, dtype=np.int8)
+    for idx in _groups(params, ("model", "integrator", "rest_mode", "duration", "dt")):
+        model = get_model(str(params["model"][idx[0]]))
+        dt = float(params["dt"][idx[0]])
+        world = targets_to_world(model, params["target"][idx])
+        q_start = params["q_start"][idx]
+        obstacles = [None]
+        if via:
+            obstacles = [(i, Box((c[0], 0.0, c[1]), (s[0], 1.0, s[1])), float(cl))
+                         for i, c, s, cl in zip(idx, params["desk_center"][idx],
+                                                params["desk_size"][idx],
+                                                params["clearance"][idx])]
+        ep_q = np.zeros((len(idx), 2, model.n_dof))
+        n_eps = np.ones(len(idx), dtype=np.int64)
+        reachable = np.zeros(len(idx), dtype=bool)
+        residual = np.zeros(len(idx))
+        if via:
+            # desks differ per instance: plan each instance's schedule with its own box
+            for k, (_, box, clearance) in enumerate(obstacles):
+                sched = plan_reach(model, world[k:k + 1], q_start[k:k + 1], obstacle=box,
+                                   clearance=clearance, device=device)
+                ep_q[k, :sched.ep_q.shape[1]] = sched.ep_q[0]
+                ep_q[k, 1] = sched.ep_q[0, -1]
+                n_eps[k], reachable[k] = sched.n_eps[0], sched.reachable[0]
+                residual[k] = sched.residual[0]
+        else:
+            sched = plan_reach(model, world, q_start, device=device)
+            ep_q[:, 0] = sched.ep_q[:, 0]
+            reachable, residual = sched.reachable, sched.residual
+        ep_q = ep_q + params["ep_offset"][idx][:, None, :]
+        last = ep_q[np.arange(len(idx)), n_eps - 1]
+        ep_q[:, 1] = np.where((n_eps == 1)[:, None], last, ep_q[:, 1])
+        ramp = np.maximum(1, np.round(params["T"][idx] / dt)).astype(np.int64)
+        batch = Batch.build(model, ep_q, n_eps=n_eps, q_initial=q_start,
+                            stiffness=params["K"][idx][:, None] * params["K_scale"][idx],
+                            damping=params["B"][idx][:, None] * params["B_scale"][idx],
+                            ramp_steps=np.repeat(ramp[:, None], 2, axis=1),
+                            rest_mode=str(params["rest_mode"][idx[0]]),
+                            switch_tol=params["switch_tol"][idx] if via else 0.05)
+        traj = simulate(batch, duration=float(params["duration"][idx[0]]), dt=dt,
+                        integrator=str(params["integrator"][idx[0]]),
+                        record_every=max(1, int(round(5e-3 / dt))), device=device)
+        axes = list(model.planar_axes)
+        scores = score_reach(traj.t, traj.hand[:, :, axes].astype(float), world[:, axes])
+        scores["composite"] = reach_composite(scores)
+        for k in SCORE_OUTPUTS:
+            if k in scores:
+                out[k][idx] = scores[k]
+        out["reachable"][idx] = reachable.astype(float)
+        out["plan_residual"][idx] = residual
+        out["status"][idx] = traj.status
+    return out
+
+
+def run_via_reach_task(params: dict, *, device: str = "cpu", seed: int = 0):
+    return run_reach_task(params, device=device, seed=seed, via=True)
+
+
+_OUTPUTS = {**SCORE_OUTPUTS, "status": STATUS_DOC}
+REACH = register_task(Task(
+    name="reach", params=_reach_params(False), outputs=_OUTPUTS, run=run_reach_task,
+    bytes_per_instance=64 * 1024,
+    doc="3-DOF arm reach: minimum-energy EP, spring ramp, reach scores"))
+VIA_REACH = register_task(Task(
+    name="via-reach", params=_reach_params(True), outputs=_OUTPUTS, run=run_via_reach_task,
+    bytes_per_instance=64 * 1024,
+    doc="3-DOF arm reach over a desk with a via-point EP, reach scores"))
