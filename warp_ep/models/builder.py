@@ -60,6 +60,7 @@ class ModelBuilder:
         self.gravity = _vec3(gravity, "gravity")
         self._bodies: list[_Body] = []
         self._springs: list[_Spring] = []
+        self._contacts: list[tuple] = []
 
     # ---- bodies --------------------------------------------------------------------------
     def add_body(self, name: str, parent: int, *, joint_type: int = REVOLUTE,
@@ -129,6 +130,18 @@ class ModelBuilder:
                                      float(stiffness), float(damping)))
         return len(self._springs) - 1
 
+    # ---- contact spheres ------------------------------------------------------------------
+    def add_contact_sphere(self, name: str, body: int, point, radius: float) -> int:
+        """A sphere fixed to ``body`` (centre in the body frame) that touches the ground and
+        obstacles: heels, toes, fingertips."""
+        if not 0 <= body < len(self._bodies):
+            raise ModelError(f"contact {name!r}: body {body} out of range")
+        if not (np.isfinite(radius) and radius > 0):
+            raise ModelError(f"contact {name!r}: radius {radius!r} must be > 0")
+        self._contacts.append((name, body, _vec3(point, f"contact {name!r} point"),
+                               float(radius)))
+        return len(self._contacts) - 1
+
     # ---- build ---------------------------------------------------------------------------
     def build(self, *, end_effector: tuple[str, tuple], planar_axes=None,
               description: str = "", meta: dict | None = None,
@@ -183,6 +196,10 @@ class ModelBuilder:
             end_effector_point=_vec3(end_effector[1], "end_effector point"),
             gravity=self.gravity,
             q_initial=np.array([b.q_initial for b in bodies]),
+            contact_body=np.array([c[1] for c in self._contacts], dtype=np.int32),
+            contact_point=np.array([c[2] for c in self._contacts]).reshape(-1, 3),
+            contact_radius=np.array([c[3] for c in self._contacts]),
+            contact_names=tuple(c[0] for c in self._contacts),
             planar_axes=tuple(planar_axes) if planar_axes is not None else None,
             description=description,
             meta=dict(meta or {}),

@@ -61,6 +61,11 @@ class Model:
     end_effector_point: np.ndarray  # (3,) body frame
     gravity: np.ndarray  # (3,) m/s^2, world frame
     q_initial: np.ndarray  # (n,) default initial posture
+    # contact spheres (heels, toes, fingertips): body, centre in the body frame, radius
+    contact_body: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+    contact_point: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_names: tuple[str, ...] = ()
     planar_axes: tuple[int, int] | None = None  # world axes of the task plane (x, z) for 2-D tasks
     description: str = ""
     meta: dict = field(default_factory=dict)
@@ -83,6 +88,10 @@ class Model:
     @property
     def n_springs(self) -> int:
         return int(self.spring_body_b.shape[0])
+
+    @property
+    def n_contacts(self) -> int:
+        return int(self.contact_body.shape[0])
 
     @property
     def total_mass(self) -> float:
