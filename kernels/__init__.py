@@ -5,7 +5,7 @@ source serves both precisions: every module is a factory taking the scalar type,
 :func:`get_kernels` assembles and caches one namespace per precision.
 
 Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
-(Eq. 4-6), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
+(Eq. 4-6), ``contacts`` (ground), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
 (EP schedule and ramp, Eq. 8, integrators, recorder), ``planning`` (Eq. 1-3).
 """
 
@@ -15,6 +15,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .contacts import make_contacts
 from .dynamics import make_dynamics
 from .kinematics import make_kinematics
 from .planning import make_planning
@@ -37,12 +38,14 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     structs = make_structs(types)
     kin = make_kinematics(types, spatial, structs)
     springs = make_springs(types, spatial, structs, kin)
-    dyn = make_dynamics(types, spatial, structs, kin, springs)
+    contacts = make_contacts(types, spatial, structs, kin)
+    dyn = make_dynamics(types, spatial, structs, kin, springs, contacts)
     statics = make_statics(types, spatial, structs, kin, springs)
-    step = make_step(types, spatial, structs, kin, dyn)
+    step = make_step(types, spatial, structs, kin, dyn, contacts)
     planning = make_planning(types, spatial, structs, kin, statics)
     return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
-                           kinematics=kin, springs=springs, dynamics=dyn, statics=statics,
+                           kinematics=kin, springs=springs, contacts=contacts, dynamics=dyn,
+                           statics=statics,
                            step=step, planning=planning)
 
 

@@ -20,9 +20,10 @@ import warp as wp
 
 
 def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
-                  kin: SimpleNamespace, springs: SimpleNamespace):
+                  kin: SimpleNamespace, springs: SimpleNamespace, contacts: SimpleNamespace):
     scalar, vec3, vec6, mat33 = T.scalar, T.vec3, T.vec6, T.mat33
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
+    Contact = contacts.Contact
 
     @wp.func
     def body_inertia_world(m: ModelArrays, i: int, b: int, s: Scratch):
@@ -87,12 +88,15 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
     def forward_dynamics(m: ModelArrays, i: int, q: wp.array2d(dtype=scalar),
                          qd: wp.array2d(dtype=scalar), rest: wp.array2d(dtype=scalar),
                          stiffness: wp.array2d(dtype=scalar), damping: wp.array2d(dtype=scalar),
-                         spring_mode: int, s: Scratch, qdd: wp.array2d(dtype=scalar)):
-        """qdd = I(q)^-1 (tau_springs - C qd - G) for instance i."""
+                         spring_mode: int, contact: Contact, update_contacts: int, s: Scratch,
+                         qdd: wp.array2d(dtype=scalar)):
+        """qdd = I(q)^-1 (tau_springs + J^T f_contact - C qd - G) for instance i;
+        ``update_contacts`` moves the stiction anchors (once per time step)."""
         kin.forward_kinematics(m, i, q, s)
         body_velocities(m, i, qd, s)
         clear_forces(m, i, s)
         springs.apply_springs(m, i, q, qd, rest, stiffness, damping, spring_mode, s)
+        contacts.apply_contacts(m, i, contact, update_contacts, s)
         articulated_body(m, i, qdd, s)
 
     @wp.func

@@ -28,9 +28,10 @@ SEMI_IMPLICIT_EULER = 0
 RK4 = 1
 
 
-def make_step(T: SimpleNamespace, sp, st, kin, dyn):
+def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
     scalar, vec3 = T.scalar, T.vec3
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
+    Contact = contacts.Contact
 
     @wp.struct
     class Params:
@@ -45,6 +46,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
         spring_mode: int  # 0 muscle springs (Eq. 6), 1 linear joint springs
         dt: scalar
         max_speed: scalar  # |qd| above this (rad/s or m/s) counts as divergence
+        contact: Contact  # ground contact and stiction anchors (enabled = 0: none)
 
     @wp.struct
     class State:
@@ -66,6 +68,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
         qd: wp.array3d(dtype=scalar)
         hand: wp.array3d(dtype=scalar)  # [instance, frame, xyz]
         energy: wp.array2d(dtype=scalar)  # [instance, frame]
+        contact_force: wp.array3d(dtype=scalar)  # [instance, frame, sphere] normal force, N
 
     @wp.struct
     class Work:
@@ -86,18 +89,18 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
     @wp.func
     def euler_step(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int):
         """Semi-implicit (symplectic) Euler: qd += dt qdd(q, qd); q += dt qd."""
-        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode, s,
-                             w.qdd)
+        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode,
+                             p.contact, 1, s, w.qdd)
         for j in range(m.n_dof):
             x.qd[i, j] = x.qd[i, j] + p.dt * w.qdd[i, j]
             x.q[i, j] = x.q[i, j] + p.dt * x.qd[i, j]
 
     @wp.func
     def rk4_stage(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int,
-                  weight: scalar, next_h: scalar, last: int):
+                  weight: scalar, next_h: scalar, last: int, first: int):
         """Evaluate qdd at the stage state, add it to the weighted sums, form the next stage."""
         dyn.forward_dynamics(m, i, w.q_stage, w.qd_stage, x.rest, p.stiffness, p.damping,
-                             p.spring_mode, s, w.qdd)
+                             p.spring_mode, p.contact, first, s, w.qdd)
         for j in range(m.n_dof):
             v = w.qd_stage[i, j]
             a = w.qdd[i, j]
@@ -130,7 +133,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
             last = int(0)
             if stage == 3:
                 last = 1
-            rk4_stage(m, p, x, w, s, i, weight, next_h, last)
+            first = int(0)
+            if stage == 0:
+                first = 1
+            rk4_stage(m, p, x, w, s, i, weight, next_h, last, first)
         sixth = h / scalar(6.0)
         for j in range(m.n_dof):
             x.q[i, j] = x.q[i, j] + sixth * w.sum_v[i, j]
@@ -175,6 +181,9 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
         hand = kin.world_point(i, m.ee_body, m.ee_point, s)  # kinematics from the energy call
         for c in range(3):
             r.hand[i, frame, c] = hand[c]
+        if p.contact.enabled != 0:
+            for k in range(m.n_contacts):
+                r.contact_force[i, frame, k] = p.contact.normal_force[i, k]
 
     @T.kernel("step")
     def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):
@@ -209,8 +218,8 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn):
     def accelerations(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch):
         """w.qdd at the current state and rest lengths (no time step)."""
         i = wp.tid()
-        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode, s,
-                             w.qdd)
+        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode,
+                             p.contact, 0, s, w.qdd)
 
     return SimpleNamespace(Params=Params, State=State, Recorder=Recorder, Work=Work,
                            simulate=simulate, record_initial=record_initial,

@@ -32,6 +32,10 @@ def make_structs(T: SimpleNamespace) -> SimpleNamespace:
         spring_body_b: wp.array(dtype=wp.int32)
         spring_point_b: wp.array(dtype=vec3)
         spring_dof: wp.array(dtype=wp.int32)
+        n_contacts: int
+        contact_body: wp.array(dtype=wp.int32)
+        contact_point: wp.array(dtype=vec3)
+        contact_radius: wp.array(dtype=scalar)
         ee_body: int
         ee_point: vec3
         gravity: vec3

@@ -31,6 +31,37 @@ SPRING_MODES = {"muscle": 0, "joint": 1}
 REST_MODES = ("hold", "kinematic")
 
 
+@dataclass(frozen=True)
+class Ground:
+    """The ground plane ``normal . x = offset`` and its contact law (see kernels/contacts.py):
+    Hunt-Crossley stiffness (N/m^1.5) and damping (s/m), Coulomb friction coefficient, and the
+    stiction spring (N/m) and damper (N s/m) that hold a contact below the friction cone."""
+
+    normal: tuple = (0.0, 0.0, 1.0)
+    offset: float = 0.0
+    stiffness: float = 2e6
+    damping: float = 3.0
+    friction: float = 0.9
+    tangential_stiffness: float = 2e4
+    tangential_damping: float = 200.0
+
+    def __post_init__(self):
+        n = np.asarray(self.normal, dtype=float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+            raise InputError("ground.normal", self.normal, "must be a non-zero 3-vector")
+        for name in ("stiffness", "damping", "friction", "tangential_stiffness",
+                     "tangential_damping"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise InputError(f"ground.{name}", value, "must be finite and >= 0")
+
+    @classmethod
+    def slope(cls, angle_deg: float, **kw) -> "Ground":
+        """A plane through the origin tilted by ``angle_deg`` about the y axis (rising in +x)."""
+        a = np.radians(angle_deg)
+        return cls(normal=(-np.sin(a), 0.0, np.cos(a)), **kw)
+
+
 @dataclass
 class Batch:
     """N instances of one model. Shapes: n = dofs, S = springs, E = EPs per instance."""
@@ -165,19 +196,21 @@ def rest_lengths(model: Model, q: np.ndarray, stiffness: np.ndarray, *, mode: st
 def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrator: str = "euler",
              record_every: int = 10, device: str = "cpu", precision: str = "float32",
              workers: int = 1, max_speed: float = 1e3, settle_speed: float = 1e-2,
-             progress: bool = False, launch_steps: int | None = None) -> Trajectory:
-    """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring."""
+             progress: bool = False, launch_steps: int | None = None,
+             ground: Ground | None = None) -> Trajectory:
+    """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
+    ``ground`` switches on contact of the model's contact spheres with a ground plane."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     if workers > 1 and device == "cpu" and len(batch) > 1:
         return _simulate_parallel(batch, workers, duration=duration, dt=dt,
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
-                                  settle_speed=settle_speed)
+                                  settle_speed=settle_speed, ground=ground)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
-                         launch_steps=launch_steps)
+                         launch_steps=launch_steps, ground=ground)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -199,7 +232,7 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
 
 
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
-                  max_speed, settle_speed, progress, launch_steps) -> Trajectory:
+                  max_speed, settle_speed, progress, launch_steps, ground=None) -> Trajectory:
     wp, K = sim.warp(), sim.kernels(precision)
     T = K.types
     model, N = batch.model, len(batch)
@@ -229,6 +262,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.spring_mode = SPRING_MODES[spring_mode]
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
+    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device)
 
     x = K.step.State()
     x.q, x.qd = arr(batch.q_initial), arr(batch.qd_initial)
@@ -248,6 +282,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     r.qd = wp.full((N, n_frames, n), nan, dtype=T.scalar, device=device)
     r.hand = wp.full((N, n_frames, 3), nan, dtype=T.scalar, device=device)
     r.energy = wp.full((N, n_frames), nan, dtype=T.scalar, device=device)
+    r.contact_force = wp.full((N, n_frames, model.n_contacts), nan, dtype=T.scalar,
+                              device=device)
 
     w = K.step.Work()
     for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
@@ -280,6 +316,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         model_name=model.name, dt=dt, record_every=int(record_every),
         t=np.arange(n_frames) * dt * record_every,
         q=r.q.numpy(), qd=r.qd.numpy(), hand=r.hand.numpy(), energy=r.energy.numpy(),
+        contact_force=r.contact_force.numpy(),
         status=status, ep_start_step=x.ep_start_step.numpy(), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
@@ -330,6 +367,7 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     p = K.step.Params()
     p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
     p.spring_mode = SPRING_MODES[spring_mode]
+    p.contact = sim.contact_params(precision, None, M, model.n_contacts, device)
     x = K.step.State()
     x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))
     w = K.step.Work()

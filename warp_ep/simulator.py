@@ -94,6 +94,10 @@ def upload_model(model: Model, device: str, precision: str):
     arrays.spring_body_b = to_device(model.spring_body_b, wp.int32, device)
     arrays.spring_point_b = to_device(model.spring_point_b, T.vec3, device)
     arrays.spring_dof = to_device(model.spring_dof, wp.int32, device)
+    arrays.n_contacts = model.n_contacts
+    arrays.contact_body = to_device(model.contact_body, wp.int32, device)
+    arrays.contact_point = to_device(model.contact_point, T.vec3, device)
+    arrays.contact_radius = to_device(model.contact_radius, T.scalar, device)
     arrays.ee_body = int(model.end_effector_body)
     arrays.ee_point = T.vec3(*model.end_effector_point)
     arrays.gravity = T.vec3(*model.gravity)
@@ -124,6 +128,27 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
     s.f_ext = wp.zeros(shape, dtype=T.vec6, device=device)
     s.tau = wp.zeros(shape, dtype=T.scalar, device=device)
     return s
+
+
+def contact_params(precision: str, ground, rows: int, n_contacts: int, device: str):
+    """The kernels' Contact struct from a :class:`warp_ep.batch.Ground` (None: no contact),
+    with fresh stiction anchors for ``rows`` instances."""
+    wp, K = warp(), kernels(precision)
+    T = K.types
+    c = K.contacts.Contact()
+    c.enabled = 0 if ground is None else 1
+    g = ground
+    normal = np.array([0.0, 0.0, 1.0]) if g is None else np.asarray(g.normal, dtype=float)
+    c.normal = T.vec3(*(normal / np.linalg.norm(normal)))
+    values = (0.0,) * 6 if g is None else (g.offset, g.stiffness, g.damping, g.friction,
+                                           g.tangential_stiffness, g.tangential_damping)
+    (c.offset, c.stiffness, c.damping, c.friction, c.tangential_stiffness,
+     c.tangential_damping) = (T.scalar(v) for v in values)
+    shape = (rows, n_contacts)
+    c.anchor = wp.zeros(shape, dtype=T.vec3, device=device)
+    c.anchored = wp.zeros(shape, dtype=wp.int32, device=device)
+    c.normal_force = wp.zeros(shape, dtype=T.scalar, device=device)
+    return c
 
 
 def numpy_dtype(precision: str):

@@ -15,6 +15,7 @@ key                    shape         meaning (SI units)
 ``ep_start_step``      (N, E)        time step at which each EP was set, -1 if never
 ``ep_rest_length``     (N, E, S)     spring rest length at each EP, m (joint springs: rad)
 ``initial_rest_length`` (N, S)       rest lengths before the first ramp
+``contact_force``      (N, F, C)     normal force of each contact sphere, N (NaN: no contact run)
 ``dt``, ``record_every`` scalars     time step (s) and frames' step stride
 =====================  ============  ==========================================================
 """
@@ -46,6 +47,7 @@ class Trajectory:
     ep_start_step: np.ndarray
     ep_rest_length: np.ndarray
     initial_rest_length: np.ndarray
+    contact_force: np.ndarray  # (N, F, C) normal force of each contact sphere, N
     precision: str = "float32"
     device: str = "cpu"
     integrator: str = "euler"

@@ -1,0 +1,93 @@
+"""Penalty contact of body-fixed spheres with the ground plane, with stiction.
+
+Each contact sphere (centre ``c`` on its body, radius ``r``) against the plane ``n . x = d``:
+penetration ``delta = r - (n . c - d)``, rate ``ddelta = -n . v``, contact point ``p = c - r n``.
+
+* normal force, Hunt & Crossley (1975): ``f_n = k delta^1.5 (1 + c_d ddelta)``, clipped at 0 so
+  the ground never pulls;
+* friction, a stiction spring with Coulomb slip: when a sphere touches down its contact point
+  is anchored; the tangential force is ``f_t = -k_t (p - a)_t - b_t v_t``. If ``|f_t|`` would
+  exceed ``mu f_n`` it is scaled onto the friction cone and the anchor slides along with the
+  point, so that below the cone a body truly sticks (no creep) and above it slides with
+  Coulomb friction ``mu f_n``. ``|f_t| <= mu f_n`` always.
+
+Forces act at ``p`` as external spatial forces on the body (``J^T f``). Anchors are state,
+updated once per time step (at the step's first force evaluation).
+"""
+
+from types import SimpleNamespace
+
+import warp as wp
+
+
+def make_contacts(T: SimpleNamespace, sp, st, kin):
+    scalar, vec3 = T.scalar, T.vec3
+    ModelArrays, Scratch = st.ModelArrays, st.Scratch
+
+    @wp.struct
+    class Contact:
+        """Contact law (shared) and the stiction anchors of every (instance, sphere)."""
+        enabled: int
+        normal: vec3  # unit ground normal
+        offset: scalar  # the plane n . x = offset
+        stiffness: scalar  # k, N / m^1.5
+        damping: scalar  # c_d, s / m
+        friction: scalar  # mu
+        tangential_stiffness: scalar  # k_t, N / m
+        tangential_damping: scalar  # b_t, N s / m
+        anchor: wp.array2d(dtype=vec3)  # [instance, sphere] anchored contact point
+        anchored: wp.array2d(dtype=wp.int32)  # 1 while the sphere touches the ground
+        normal_force: wp.array2d(dtype=scalar)  # [instance, sphere] last f_n, N
+
+    @wp.func
+    def sphere_force(m: ModelArrays, i: int, k: int, c: Contact, update: int, s: Scratch):
+        """(f_n, world force, contact point) of sphere k; moves the anchor if ``update``."""
+        body = m.contact_body[k]
+        centre = kin.world_point(i, body, m.contact_point[k], s)
+        radius = m.contact_radius[k]
+        delta = radius - (wp.dot(c.normal, centre) - c.offset)
+        point = centre - radius * c.normal
+        force = vec3()
+        normal_force = scalar(0.0)
+        if delta > scalar(0.0):
+            v = sp.point_velocity(s.vel[i, body], point)
+            normal_force = wp.max(c.stiffness * delta * wp.sqrt(delta)
+                                  * (scalar(1.0) - c.damping * wp.dot(c.normal, v)),
+                                  scalar(0.0))
+            if update != 0 and c.anchored[i, k] == 0:
+                c.anchor[i, k] = point
+                c.anchored[i, k] = 1
+            stretch = point - c.anchor[i, k]
+            stretch = stretch - wp.dot(c.normal, stretch) * c.normal
+            v_t = v - wp.dot(c.normal, v) * c.normal
+            tangential = -c.tangential_stiffness * stretch - c.tangential_damping * v_t
+            limit = c.friction * normal_force
+            size = wp.length(tangential)
+            if size > limit:
+                tangential = tangential * (limit / size)
+                if update != 0:
+                    # slide the anchor so the spring alone sits on the cone, behind the point
+                    elastic = -c.tangential_stiffness * stretch
+                    e_size = wp.length(elastic)
+                    if e_size > limit:
+                        c.anchor[i, k] = point + elastic * (limit / (e_size
+                                                                     * c.tangential_stiffness))
+            force = normal_force * c.normal + tangential
+        elif update != 0:
+            c.anchored[i, k] = 0
+        if update != 0:
+            c.normal_force[i, k] = normal_force
+        return normal_force, force, point
+
+    @wp.func
+    def apply_contacts(m: ModelArrays, i: int, c: Contact, update: int, s: Scratch):
+        """Add every contact sphere's ground force to s.f_ext (needs kinematics, velocities)."""
+        if c.enabled != 0:
+            for k in range(m.n_contacts):
+                normal_force, force, point = sphere_force(m, i, k, c, update, s)
+                if normal_force > scalar(0.0):
+                    body = m.contact_body[k]
+                    s.f_ext[i, body] = s.f_ext[i, body] + sp.force_at(point, force)
+
+    return SimpleNamespace(Contact=Contact, sphere_force=sphere_force,
+                           apply_contacts=apply_contacts)
