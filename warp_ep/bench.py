@@ -5,7 +5,9 @@ EPs, no recording but the final frame), after a warm-up run that excludes kernel
 the figure is the median of ``repeats`` runs. ``workers > 1`` (CPU) uses a persistent process
 pool, each worker holding a contiguous slice of the batch, so process start-up is not timed.
 With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` (CPU) with
-``nthread = workers`` at the same dt, steps and batch, in the same process run.
+``nthread = workers`` at the same dt, steps, batch and integrator (our semi-implicit Euler
+against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
+rollout records the state of every step; warp_ep records only the final frame here.
 """
 
 from __future__ import annotations
@@ -68,8 +70,11 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
     if vs_mujoco:
         from . import mujoco_ref
 
-        rate = mujoco_ref.rollout_benchmark(model, batch, steps, workers, dt=dt)
-        result.update({"mujoco_engine": "rollout", "mujoco_instance_steps_per_s": rate,
+        mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
+        rate = mujoco_ref.rollout_benchmark(model, batch, steps, workers, dt=dt,
+                                            integrator=mj_integrator)
+        result.update({"mujoco_engine": "rollout", "mujoco_integrator": mj_integrator,
+                       "mujoco_instance_steps_per_s": rate,
                        "ratio": result["instance_steps_per_s"] / rate})
     return result
 

@@ -239,10 +239,12 @@ def rollout_states(model: Model, q0, qd0, steps: int, *, nthread: int = 1,
 
 
 def rollout_benchmark(model: Model, batch: int, steps: int, nthread: int,
-                      dt: float = 1e-3, *, repeats: int = 3, seed: int = 0) -> float:
+                      dt: float = 1e-3, *, repeats: int = 3, seed: int = 0,
+                      integrator: str = "RK4") -> float:
     """Instance-steps per second of ``mujoco.rollout`` on ``batch`` instances of ``model``.
 
-    One MjData per thread (``nthread`` = 1 runs on the calling thread), RK4 at ``dt``, springs
+    One MjData per thread (``nthread`` = 1 runs on the calling thread), ``integrator`` ("RK4" or
+    MuJoCo's semi-implicit "Euler") at ``dt``, springs
     at their default K, B and rest lengths (no ramp), initial states from ``q_initial`` with
     small random perturbations (:func:`initial_states`). A short warm-up (thread pool, caches)
     is excluded and the output buffer is preallocated and touched beforehand; the result is
@@ -253,7 +255,7 @@ def rollout_benchmark(model: Model, batch: int, steps: int, nthread: int,
     _check_rollout_args(nthread, steps)
     if not (isinstance(batch, (int, np.integer)) and batch >= 1):
         raise InputError("batch", batch, "must be an integer >= 1")
-    mj_model, mj_data, qidx = load(model, dt=dt, integrator="RK4")
+    mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator)
     didx = dof_addresses(mj_model, model)
     q0, qd0 = initial_states(model, batch, seed=seed)
     init = _full_states(mj_model, mj_data, qidx, didx, q0, qd0)
