@@ -158,7 +158,30 @@ def figure6(out: Path, model=None) -> list[Path]:
     return [path]
 
 
-FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6}
+def figures_3d(out: Path, model=None) -> list[Path]:
+    """pyvista stroboscopic renderings of the reach (Fig. 5) and the desk reach (Fig. 6)."""
+    from .render import pick_frames, strobe
+
+    model = model or get_model("arm3")
+    reach = run_reach(model, FIG5_TARGET, duration=1.5, record_every=5, precision="float64")
+    desk = run_reach(model, FIG6_TARGET, obstacle=DESK, clearance=0.12, ramp_steps=400,
+                     switch_tol=0.03, duration=2.5, record_every=5, precision="float64")
+    paths = []
+    for name, run, title, obstacles in (
+            ("fig5_reach_strobe.png", reach, "Fig. 5: reaching (pyvista)", ()),
+            ("fig6_desk_strobe.png", desk, "Fig. 6: reaching over the desk (pyvista)",
+             (DESK.as_dict(),))):
+        q = run.trajectory.q[0]
+        frames = pick_frames(model, q, 6)
+        path = out / name
+        strobe(model, q[frames], path, obstacles=obstacles, title=title,
+               times=run.trajectory.t[frames], trail=run.trajectory.hand[0],
+               targets=run.plan.targets[:1])
+        paths.append(path)
+    return paths
+
+
+FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6, "fig5_6_3d": figures_3d}
 
 
 def make_figures(out_dir, only=None) -> list[Path]:
