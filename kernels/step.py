@@ -47,6 +47,14 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         dt: scalar
         max_speed: scalar  # |qd| above this (rad/s or m/s) counts as divergence
         contact: Contact  # ground contact and stiction anchors (enabled = 0: none)
+        ep_hold_steps: wp.array2d(dtype=wp.int32)  # [instance, ep] >0: switch after this many
+        cycle_start: wp.array(dtype=wp.int32)  # EP after the last one (>= 0: a cyclic gait)
+        push_contact: wp.array2d(dtype=wp.int32)  # [instance, ep] touchdown that fires a push
+        push_spring: wp.array2d(dtype=wp.int32)  # [instance, ep] spring the push lengthens
+        push_amount: wp.array(dtype=scalar)  # m added to that rest length during a push
+        push_steps: wp.array(dtype=wp.int32)  # duration of a push, steps
+        fall_body: int  # body whose origin height decides FALLEN (-1: never)
+        fall_height: scalar  # m
 
     @wp.struct
     class State:
@@ -59,6 +67,8 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         ep_start_step: wp.array2d(dtype=wp.int32)  # [instance, ep] step when set, -1 if not
         step: wp.array(dtype=wp.int32)
         status: wp.array(dtype=wp.int32)
+        push_left: wp.array(dtype=wp.int32)  # steps left of the push in force
+        push_fired: wp.array(dtype=wp.int32)  # 1 once the current EP's push has fired
 
     @wp.struct
     class Recorder:
@@ -80,11 +90,29 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
 
     @wp.func
     def update_rest_lengths(p: Params, x: State, i: int):
+        """Eq. 8 ramp towards the current EP, plus a push-off while one is in force."""
         e = x.ep_index[i]
         frac = wp.min(scalar(x.ramp_step[i] + 1) / scalar(p.ramp_steps[i, e]), scalar(1.0))
         for k in range(x.rest.shape[1]):
             start = x.ramp_from[i, k]
             x.rest[i, k] = start + (p.ep_rest[i, e, k] - start) * frac
+        if x.push_left[i] > 0:
+            k = p.push_spring[i, e]
+            if k >= 0:
+                x.rest[i, k] = x.rest[i, k] + p.push_amount[i]
+
+    @wp.func
+    def update_push(p: Params, x: State, i: int):
+        """Paper §III-B: when the front foot touches the ground (the current EP's push contact),
+        the back ankle spring's rest length is set larger for push_steps steps."""
+        if x.push_left[i] > 0:
+            x.push_left[i] = x.push_left[i] - 1
+        e = x.ep_index[i]
+        k = p.push_contact[i, e]
+        if k >= 0 and x.push_fired[i] == 0:
+            if p.contact.normal_force[i, k] > scalar(0.0):
+                x.push_fired[i] = 1
+                x.push_left[i] = p.push_steps[i]
 
     @wp.func
     def euler_step(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch, i: int):
@@ -155,20 +183,39 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
 
     @wp.func
     def maybe_switch_ep(m: ModelArrays, p: Params, x: State, i: int):
-        """Set the next EP once the posture is within switch_tol of the current one."""
+        """Set the next EP once the posture is within switch_tol of the current one (paper
+        §III-A), or, for EPs with a hold time, once that many steps have passed (gait phases);
+        after the last EP a cyclic schedule continues at cycle_start."""
         e = x.ep_index[i]
-        if e + 1 < p.n_eps[i]:
-            dist2 = scalar(0.0)
-            for j in range(m.n_dof):
-                d = x.q[i, j] - p.ep_q[i, e, j]
-                dist2 = dist2 + d * d
-            tol = p.switch_tol[i]
-            if dist2 < tol * tol:
+        nxt = e + 1
+        if nxt >= p.n_eps[i]:
+            nxt = p.cycle_start[i]
+        if nxt >= 0:
+            switch = bool(False)
+            hold = p.ep_hold_steps[i, e]
+            if hold > 0:
+                switch = x.ramp_step[i] >= hold
+            else:
+                dist2 = scalar(0.0)
+                for j in range(m.n_dof):
+                    d = x.q[i, j] - p.ep_q[i, e, j]
+                    dist2 = dist2 + d * d
+                tol = p.switch_tol[i]
+                switch = dist2 < tol * tol
+            if switch:
                 for k in range(x.rest.shape[1]):
                     x.ramp_from[i, k] = x.rest[i, k]
-                x.ep_index[i] = e + 1
+                x.ep_index[i] = nxt
                 x.ramp_step[i] = 0
-                x.ep_start_step[i, e + 1] = x.step[i]
+                x.push_fired[i] = 0
+                x.ep_start_step[i, nxt] = x.step[i]
+
+    @wp.func
+    def has_fallen(p: Params, s: Scratch, i: int):
+        fallen = bool(False)
+        if p.fall_body >= 0:
+            fallen = s.pos[i, p.fall_body][2] < p.fall_height
+        return fallen
 
     @wp.func
     def record_frame(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch, i: int,
@@ -196,7 +243,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
                  num_steps: int, integrator: int):
         i = wp.tid()
         for _k in range(num_steps):
-            if x.status[i] == DIVERGED:
+            if x.status[i] == DIVERGED or x.status[i] == FALLEN:
                 return
             update_rest_lengths(p, x, i)
             if integrator == RK4:
@@ -208,6 +255,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
             if is_diverged(m, p, x, i):
                 x.status[i] = DIVERGED
                 return
+            if has_fallen(p, s, i):
+                x.status[i] = FALLEN
+                return
+            update_push(p, x, i)
             maybe_switch_ep(m, p, x, i)
             if x.step[i] % r.every == 0:
                 frame = x.step[i] / r.every

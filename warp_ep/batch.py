@@ -78,6 +78,29 @@ class Batch:
     rest_mode: str = "hold"
     spring_mode: str = "muscle"
     labels: dict = field(default_factory=dict)  # per-instance extras kept with results
+    # gait schedules (paper §III-B); the defaults switch on ||q - q_EP|| only, never cycle, push
+    ep_hold_steps: np.ndarray | None = None  # (N, E) int: > 0 switch after this many steps
+    cycle_start: np.ndarray | None = None  # (N,) int: EP after the last one, -1 = stop there
+    push_contact: np.ndarray | None = None  # (N, E) int: contact sphere whose touchdown pushes
+    push_spring: np.ndarray | None = None  # (N, E) int: spring lengthened by the push
+    push_amount: np.ndarray | None = None  # (N,) m
+    push_steps: np.ndarray | None = None  # (N,) int
+
+    def gait_arrays(self) -> dict:
+        """The gait-schedule arrays with their defaults filled in."""
+        N, E = self.ep_q.shape[:2]
+
+        def get(value, shape, fill, dtype):
+            if value is None:
+                return np.full(shape, fill, dtype=dtype)
+            return np.array(np.broadcast_to(np.asarray(value), shape), dtype=dtype)
+
+        return {"ep_hold_steps": get(self.ep_hold_steps, (N, E), 0, np.int32),
+                "cycle_start": get(self.cycle_start, (N,), -1, np.int32),
+                "push_contact": get(self.push_contact, (N, E), -1, np.int32),
+                "push_spring": get(self.push_spring, (N, E), -1, np.int32),
+                "push_amount": get(self.push_amount, (N,), 0.0, float),
+                "push_steps": get(self.push_steps, (N,), 0, np.int32)}
 
     def __len__(self) -> int:
         return int(self.q_initial.shape[0])
@@ -155,7 +178,10 @@ class Batch:
         """The sub-batch of the given instance indices or slice."""
         def take(a):
             return a[index]
-        return replace(self, q_initial=take(self.q_initial), stiffness=take(self.stiffness),
+        gait = {k: (None if getattr(self, k) is None else take(v))
+                for k, v in self.gait_arrays().items()}
+        return replace(self, **gait, q_initial=take(self.q_initial),
+                       stiffness=take(self.stiffness),
                        damping=take(self.damping), ep_q=take(self.ep_q),
                        ramp_steps=take(self.ramp_steps), n_eps=take(self.n_eps),
                        switch_tol=take(self.switch_tol), qd_initial=take(self.qd_initial),
@@ -197,20 +223,24 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              record_every: int = 10, device: str = "cpu", precision: str = "float32",
              workers: int = 1, max_speed: float = 1e3, settle_speed: float = 1e-2,
              progress: bool = False, launch_steps: int | None = None,
-             ground: Ground | None = None) -> Trajectory:
+             ground: Ground | None = None, fall_body: str | None = None,
+             fall_height: float = 0.0) -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
-    ``ground`` switches on contact of the model's contact spheres with a ground plane."""
+    ``ground`` switches on contact of the model's contact spheres with a ground plane; an
+    instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     if workers > 1 and device == "cpu" and len(batch) > 1:
         return _simulate_parallel(batch, workers, duration=duration, dt=dt,
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
-                                  settle_speed=settle_speed, ground=ground)
+                                  settle_speed=settle_speed, ground=ground,
+                                  fall_body=fall_body, fall_height=fall_height)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
-                         launch_steps=launch_steps, ground=ground)
+                         launch_steps=launch_steps, ground=ground, fall_body=fall_body,
+                         fall_height=fall_height)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -232,7 +262,8 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
 
 
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
-                  max_speed, settle_speed, progress, launch_steps, ground=None) -> Trajectory:
+                  max_speed, settle_speed, progress, launch_steps, ground=None,
+                  fall_body=None, fall_height=0.0) -> Trajectory:
     wp, K = sim.warp(), sim.kernels(precision)
     T = K.types
     model, N = batch.model, len(batch)
@@ -263,6 +294,12 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
     p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device)
+    gait = batch.gait_arrays()
+    for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
+        setattr(p, name, arr(gait[name], wp.int32))
+    p.push_amount = arr(gait["push_amount"])
+    p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
+    p.fall_height = T.scalar(fall_height)
 
     x = K.step.State()
     x.q, x.qd = arr(batch.q_initial), arr(batch.qd_initial)
@@ -274,6 +311,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     x.ep_start_step = arr(start, wp.int32)
     x.step = wp.zeros(N, dtype=wp.int32, device=device)
     x.status = wp.zeros(N, dtype=wp.int32, device=device)
+    x.push_left = wp.zeros(N, dtype=wp.int32, device=device)
+    x.push_fired = wp.zeros(N, dtype=wp.int32, device=device)
 
     r = K.step.Recorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
