@@ -136,7 +136,8 @@ def _score_one(t, angles, contact, pelvis, leg) -> dict:
     both = np.sort(np.concatenate((strikes, heel_strikes(contact[:, 1]))))
     scores = {"steps": both.size, "strides": max(strikes.size - 1, 0)}
     if both.size >= 2:
-        scores["cadence"] = 60.0 * (both.size - 1) / (t[both[-1]] - t[both[0]])
+        span = t[both[-1]] - t[both[0]]
+        scores["cadence"] = 60.0 * (both.size - 1) / span if span > 0 else np.nan
     if strikes.size < 2:
         return scores  # no complete stride
 
