@@ -30,5 +30,15 @@ from .arm3 import build_arm3  # noqa: E402
 
 register_model("arm3", build_arm3)
 
+# the 33-DOF humanoid of Fig. 4 (fixed base; planar floating base for walking) and the hand alone
+from functools import partial  # noqa: E402
+
+from .hand import build_hand  # noqa: E402
+from .humanoid import build_humanoid  # noqa: E402
+
+register_model("humanoid", partial(build_humanoid, base="fixed"))
+register_model("humanoid-walk", partial(build_humanoid, base="planar"))
+register_model("hand", build_hand)
+
 __all__ = ["Model", "ModelBuilder", "REVOLUTE", "PRISMATIC", "get_model", "model_names",
            "register_model", "check_spring_monotone"]
