@@ -31,13 +31,20 @@ def bench_batch(model, batch: int, seed: int = 0) -> Batch:
     return Batch.build(model, ep, ramp_steps=200)
 
 
+def bench_ground(model):
+    """Floating-base models run with ground contact (their contact spheres on the floor)."""
+    from .batch import Ground
+
+    return Ground() if model.meta.get("base") == "planar" else None
+
+
 def _timed_run(args) -> float:
     model_name, batch_slice, steps, dt, precision, integrator, device = args
     model = get_model(model_name)
     batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
     t0 = time.perf_counter()
     simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
-             integrator=integrator, device=device)
+             integrator=integrator, device=device, ground=bench_ground(model))
     return time.perf_counter() - t0
 
 
@@ -65,9 +72,13 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
         times = [_timed_run(job) for _ in range(repeats)]
     elapsed = statistics.median(times)
     result = {"model": model_name, "device": device, "batch": batch, "steps": steps,
+              "contacts": bench_ground(model) is not None,
               "workers": workers, "precision": precision, "integrator": integrator, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
-    if vs_mujoco:
+    if vs_mujoco and result["contacts"]:
+        # the MJCF export has no ground plane or contact spheres yet: no like-for-like peer
+        result["mujoco_note"] = "not compared: MJCF export has no ground contact yet"
+    elif vs_mujoco:
         from . import mujoco_ref
 
         mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
