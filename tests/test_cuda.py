@@ -59,7 +59,8 @@ def test_cuda_planning_matches_cpu():
     # the same minimum, to the planner's uniqueness tolerance (different sin/cos round-off
     # takes the two devices along slightly different iterates)
     assert np.abs(cpu.q[ok] - gpu.q[ok]).max() < 1e-4
-    np.testing.assert_allclose(cpu.potential[ok], gpu.potential[ok], atol=1e-6)
+    # at a constrained minimum dPE = lambda . dr: residuals differing by ~1e-7 m move PE ~1e-6 J
+    np.testing.assert_allclose(cpu.potential[ok], gpu.potential[ok], atol=1e-5)
 
 
 def test_cuda_divergence_is_isolated():

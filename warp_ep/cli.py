@@ -244,11 +244,13 @@ def export_table_cmd(store, out):
 def _register_subcommands() -> None:
     """Commands defined beside the code they drive."""
     from .export_command import export_usd_cmd, render_cmd
+    from .infer.command import infer
     from .sweep.cli import main as sweep_cmd
 
     main.add_command(export_usd_cmd)
     main.add_command(render_cmd)
     main.add_command(sweep_cmd, name="sweep")
+    main.add_command(infer)
 
 
 _register_subcommands()
