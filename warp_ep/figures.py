@@ -6,7 +6,10 @@
 * Fig. 6       -- reaching over a desk with a via-point EP;
 * Fig. 7       -- hand path and speed profile. The paper compares with captured human reaches,
   which are not available here; the reference drawn is the minimum-jerk profile (Flash & Hogan
-  1985) with the same end points and duration, the usual model of such data.
+  1985) with the same end points and duration, the usual model of such data;
+* Figs. 5, 6 in 3-D (pyvista strobes); Fig. 8 -- the four EPs of a gait cycle; Fig. 9 -- the
+  humanoid walking from two views (the best walker found so far, which falls after about two
+  strides: docs/walking.md). Fig. 10 (grasp) is not reproduced yet.
 
 Every figure is written atomically and listed in ``index.md``.
 """
@@ -181,7 +184,32 @@ def figures_3d(out: Path, model=None) -> list[Path]:
     return paths
 
 
-FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6, "fig5_6_3d": figures_3d}
+def figures_8_9(out: Path) -> list[Path]:
+    """Fig. 8: the four EPs of one gait cycle; Fig. 9: the humanoid walking, two views (the
+    best walker of the walking search, which falls after about two strides: docs/walking.md)."""
+    from .render import strobe
+    from .walk import SEARCH_BEST, _values, gait_eps, run_walk, standing_height
+
+    model = get_model("humanoid-walk")
+    eps = gait_eps(model, _values(SEARCH_BEST, 1))[0]
+    eps[:, model.dof_index("base_z")] = 0.0
+    eps[:, model.dof_index("base_z")] = standing_height(model, eps)
+    p8 = out / "fig8_gait_eps.png"
+    strobe(model, eps, p8, spacing=0.7, title="Fig. 8: the four EPs of one walking cycle "
+           "(normative gait curves at 0, 25, 50, 75 % + lead)")
+    run = run_walk({k: [v] for k, v in SEARCH_BEST.items()}, duration=2.6, dt=5e-4,
+                   record_every=20)
+    traj = run.trajectory
+    frames = np.linspace(0, np.flatnonzero(np.isfinite(traj.q[0, :, 0]))[-1], 8).astype(int)
+    p9 = out / "fig9_walking.png"
+    strobe(model, traj.q[0, frames], p9, view=["side", "iso"], times=traj.t[frames],
+           title="Fig. 9: walking, side and oblique views (best searched walker; it falls "
+                 "after ~2 strides)")
+    return [p8, p9]
+
+
+FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6, "fig5_6_3d": figures_3d,
+           "fig8_9": figures_8_9}
 
 
 def make_figures(out_dir, only=None) -> list[Path]:

@@ -45,6 +45,14 @@ WALK_PARAMS = {
 }
 
 
+#: the longest-standing walker of `warp-ep sweep sweeps/walk_search.toml` (instance 164 of the
+#: 1024-walker Latin hypercube, seed 7): it stays up 2.9 s (about two strides) before it falls;
+#: see docs/walking.md. No parameter set of that search keeps walking.
+SEARCH_BEST = {"stiffness_scale": 1.864, "damping_scale": 0.508, "push": 0.03,
+               "stride_time": 1.268, "lead": 5.566, "torso_lean": 4.481, "speed0": 1.356,
+               "ramp": 0.683}
+
+
 def _values(params: dict, N: int) -> dict:
     out = {}
     unknown = sorted(set(params) - set(WALK_PARAMS))
