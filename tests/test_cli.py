@@ -70,3 +70,12 @@ def test_export_mjcf_command(tmp_path):
     run_cli("export-mjcf", "arm3", str(out))
     text = out.read_text()
     assert "<mujoco" in text and "tendon" in text
+
+
+def test_reach_with_the_humanoid_in_3d(tmp_path):
+    out = tmp_path / "h"
+    run_cli("reach", "--model", "humanoid", "--targets", "0.45,-0.15,1.1", "--duration", "1.0",
+            "--out", str(out), "--no-progress")
+    traj = np.load(out / "trajectory.npz")
+    assert traj["q"].shape[2] == 33
+    np.testing.assert_allclose(traj["hand"][0, -1], [0.45, -0.15, 1.1], atol=0.03)
