@@ -74,7 +74,7 @@ def test_export_mjcf_command(tmp_path):
 
 def test_reach_with_the_humanoid_in_3d(tmp_path):
     out = tmp_path / "h"
-    run_cli("reach", "--model", "humanoid", "--targets", "0.45,-0.15,1.1", "--duration", "1.0",
+    run_cli("reach", "--model", "humanoid", "--targets", "0.45,-0.15,1.1", "--duration", "2.5",
             "--out", str(out), "--no-progress")
     traj = np.load(out / "trajectory.npz")
     assert traj["q"].shape[2] == 33
