@@ -29,6 +29,19 @@ def test_reach_sweep_is_worker_independent_and_matches_direct_runs(tmp_path):
     assert one.K.values[0] == 4000 and one.B.values[0] == 200
     np.testing.assert_allclose(one.final_error.values[0], direct.scores["final_error"][0],
                                rtol=1e-6)
+    # the subsampled hand path is kept per instance; the last sample is the final hand position
+    path = one.hand_path.values
+    assert path.shape == (8, 50, 2)
+    target = one.target.values
+    err = np.linalg.norm(path[:, -1] - target, axis=1)
+    np.testing.assert_allclose(err, one.final_error.values, atol=1e-5)
+    grid = open_sweep(tmp_path / "one.zarr", grid=True)
+    assert grid.hand_path.sel(K=4000.0, B=200.0).shape[-2:] == (50, 2)
+    from warp_ep.sweep import export_table
+    import pandas as pd
+
+    table = pd.read_csv(export_table(tmp_path / "one.zarr", tmp_path / "t.csv"))
+    assert len(table) == 8 and not any(c.startswith("hand_path") for c in table.columns)
     report = make_report(tmp_path / "one.zarr", tmp_path / "report")
     text = (report / "report.md").read_text()
     assert "Top" in text and "| settled |" in text or "| running |" in text

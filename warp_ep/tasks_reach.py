@@ -36,6 +36,7 @@ SCORE_OUTPUTS = {
     "reachable": "1 if the planner put the hand on the target (within 1 mm), else 0",
     "plan_residual": "distance the planned EP posture leaves to the target, m",
 }
+PATH_SAMPLES = 50  # the stored hand path: 50 samples evenly spaced over the run
 
 
 def _reach_params(via: bool) -> dict[str, ParamSpec]:
@@ -88,6 +89,7 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
 
     N = len(params["K"])
     out = {k: np.full(N, np.nan) for k in SCORE_OUTPUTS}
+    out["hand_path"] = np.full((N, PATH_SAMPLES, 2), np.nan, dtype=np.float32)
     out["status"] = np.zeros(N, dtype=np.int8)
     for idx in _groups(params, ("model", "integrator", "rest_mode", "duration", "dt")):
         model = get_model(str(params["model"][idx[0]]))
@@ -136,6 +138,8 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
         for k in SCORE_OUTPUTS:
             if k in scores:
                 out[k][idx] = scores[k]
+        frames = np.linspace(0, len(traj.t) - 1, PATH_SAMPLES).round().astype(int)
+        out["hand_path"][idx] = traj.hand[:, frames][:, :, axes]
         out["reachable"][idx] = reachable.astype(float)
         out["plan_residual"][idx] = residual
         out["status"][idx] = traj.status
@@ -146,12 +150,17 @@ def run_via_reach_task(params: dict, *, device: str = "cpu", seed: int = 0):
     return run_reach_task(params, device=device, seed=seed, via=True)
 
 
-_OUTPUTS = {**SCORE_OUTPUTS, "status": STATUS_DOC}
+_OUTPUTS = {**SCORE_OUTPUTS,
+            "hand_path": f"hand (x, z) in the task plane at {PATH_SAMPLES} evenly spaced times "
+                         "from 0 to duration, m (subsampled trajectory)",
+            "status": STATUS_DOC}
+_SHAPES = {"hand_path": (PATH_SAMPLES, 2)}
+_DTYPES = {"hand_path": "float32"}
 REACH = register_task(Task(
     name="reach", params=_reach_params(False), outputs=_OUTPUTS, run=run_reach_task,
-    bytes_per_instance=64 * 1024,
+    bytes_per_instance=64 * 1024, output_shapes=_SHAPES, dtypes=_DTYPES,
     doc="3-DOF arm reach: minimum-energy EP, spring ramp, reach scores"))
 VIA_REACH = register_task(Task(
     name="via-reach", params=_reach_params(True), outputs=_OUTPUTS, run=run_via_reach_task,
-    bytes_per_instance=64 * 1024,
+    bytes_per_instance=64 * 1024, output_shapes=_SHAPES, dtypes=_DTYPES,
     doc="3-DOF arm reach over a desk with a via-point EP, reach scores"))

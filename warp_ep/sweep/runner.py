@@ -84,8 +84,9 @@ def _checked(task: Task, res, n: int, where: str) -> dict:
     out = {}
     for name in names:
         arr = np.asarray(res[name])
-        if arr.shape != (n,):
-            raise SweepError(f"{where}: output {name} has shape {arr.shape}, expected ({n},)")
+        expected = (n,) + task.output_shape(name)
+        if arr.shape != expected:
+            raise SweepError(f"{where}: output {name} has shape {arr.shape}, expected {expected}")
         if name == "status" and not np.isin(arr, (0, 1, 2, 3)).all():
             raise SweepError(f"{where}: status values must be 0, 1, 2 or 3; got {np.unique(arr)}")
         out[name] = arr.astype(task.output_dtype(name), copy=False)

@@ -12,7 +12,9 @@ Layout (dimension ``instance`` of length N, ``shard`` of length S = ceil(N / sha
     STORE/sample/          int32 (instance,)            coordinate, when the spec samples axes
     STORE/<param>/         (instance, *param shape)     coordinate: what the task received, for
                                                         every task param (swept, fixed, default)
-    STORE/<output>/        (instance,) float64 etc.     task output; fill NaN (ints: -1)
+    STORE/<output>/        (instance, *shape) float64   task output; fill NaN (ints: -1); shape
+                                                        () for scores, e.g. (50, 2) for the
+                                                        reach task's subsampled hand_path
     STORE/status/          int8 (instance,)             fill -1 = not run yet
     STORE/shard_seed/      int64 (shard,)               the task seed of each shard
     STORE/shard_done/      uint8 (shard,), chunks of 1  fill 0; 1 = the shard is written
@@ -174,8 +176,11 @@ def create(path, spec, task, design, params, index, *, device: str, shard_size: 
         dt = task.output_dtype(name)
         fv = fill_value(dt)
         doc = task.outputs.get(name, "") if name != "status" else task.outputs.get("status", "")
-        data[name] = ("instance", da.full(n, fv, dtype=dt, chunks=max(n, 1)), {"description": doc})
-        enc[name] = {"chunks": (chunk,), "fill_value": fv}
+        extra = task.output_shape(name)
+        dims = ("instance",) + tuple(f"{name}_dim{i}" for i in range(len(extra)))
+        data[name] = (dims, da.full((n,) + extra, fv, dtype=dt, chunks=(max(n, 1),) + extra),
+                      {"description": doc})
+        enc[name] = {"chunks": (chunk,) + extra, "fill_value": fv}
     data["shard_seed"] = ("shard", np.array([shard_seed(spec.seed, k) for k in range(n_shards)],
                                             dtype=np.int64))
     data["shard_done"] = ("shard", da.zeros(n_shards, dtype=np.uint8, chunks=max(n_shards, 1)),
@@ -316,7 +321,8 @@ def _gridded(flat):
         if name not in dims and name not in design["sampled"]:
             var = flat[name]
             coords[name] = (var.dims[1:], var.data[0], var.attrs)
-    data = {name: (dims, flat[name].data.reshape(shape), flat[name].attrs)
+    data = {name: (dims + list(flat[name].dims[1:]),
+                   flat[name].data.reshape(shape + list(flat[name].shape[1:])), flat[name].attrs)
             for name in attrs["outputs"]}
     ds = xr.Dataset(data, coords=coords, attrs=attrs)
     if ds.sizes["repetition"] == 1:
@@ -330,6 +336,8 @@ def _columns(block) -> dict:
             list(block.attrs["outputs"]):
         if name not in block.variables:
             continue
+        if name in block.attrs["outputs"] and block[name].ndim > 1:
+            continue  # trajectories stay in the store; the table holds one row per instance
         a = block[name].values
         if a.dtype.kind in "TU":
             a = a.astype(object)

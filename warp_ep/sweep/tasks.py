@@ -11,7 +11,8 @@ Contract of ``Task.run(params, *, device, seed)``:
 
 * ``params`` maps every name in ``Task.params`` to an array of shape ``(N, *ParamSpec.shape)``
   (float64 for "float", int64 for "int", numpy str for "str");
-* it returns a dict with one ``(N,)`` array per name in ``Task.outputs`` plus ``"status"``
+* it returns a dict with one ``(N, *Task.output_shape(name))`` array (``(N,)`` for scalar
+  scores) per name in ``Task.outputs`` plus ``"status"``
   (int8: 0 running/ok, 1 settled, 2 diverged, 3 fallen);
 * it is deterministic given ``(params, device, seed)``; ``seed`` is the shard's seed (derived from
   the spec seed and the shard index), to be used for any randomness inside the task;
@@ -71,10 +72,15 @@ class Task:
     #: numpy dtype per output (one of OUTPUT_DTYPES); default float64. "status" is always int8.
     dtypes: Mapping[str, str] = field(default_factory=dict)
     doc: str = ""
+    #: per-instance shape of array outputs (e.g. a subsampled hand path (50, 2)); default ()
+    output_shapes: Mapping[str, tuple] = field(default_factory=dict)
 
     def output_names(self) -> tuple[str, ...]:
         """The outputs a store keeps: the declared ones, then ``status``."""
         return tuple(k for k in self.outputs if k != "status") + ("status",)
+
+    def output_shape(self, name: str) -> tuple:
+        return tuple(self.output_shapes.get(name, ()))
 
     def output_dtype(self, name: str) -> np.dtype:
         return np.dtype("int8") if name == "status" else np.dtype(self.dtypes.get(name, "float64"))
@@ -106,6 +112,10 @@ def register_task(task: Task, *, replace: bool = False) -> Task:
     for key in task.outputs:
         if key in RESERVED:
             raise ValueError(f"task {task.name}: output name {key!r} is reserved")
+    for key, shape in task.output_shapes.items():
+        if key not in task.outputs or key == "status" or \
+                not all(isinstance(d, int) and d >= 1 for d in shape):
+            raise ValueError(f"task {task.name}: output_shapes[{key!r}]={shape!r}: bad shape")
     for key, dt in task.dtypes.items():
         if key not in task.outputs or (key != "status" and str(dt) not in OUTPUT_DTYPES):
             raise ValueError(f"task {task.name}: dtypes[{key!r}]={dt!r}: not an output / dtype")
