@@ -149,3 +149,23 @@ def test_render_command(run_dir, tmp_path):
     res = invoke(render_cmd, [run_dir, "--out", tmp_path / "pics2", "--instance", 9])
     assert res.exit_code != 0 and "instance=9" in res.output
     assert not (tmp_path / "pics2").exists()
+
+
+def test_export_usd_of_a_sweep_store(tmp_path):
+    from pxr import Usd
+
+    from warp_ep.sweep import open_sweep, parse_spec, run_sweep
+
+    spec = parse_spec({"task": "reach", "fixed": {"duration": 0.6},
+                       "axes": {"K": {"values": [3000.0, 8000.0, 20000.0]}},
+                       "run": {"shard_size": 3}})
+    store = run_sweep(spec, tmp_path / "s.zarr", workers=1, progress=False)
+    out = tmp_path / "sweep.usda"
+    result = CliRunner().invoke(export_usd_cmd, [str(store), "--out", str(out), "--top", "2",
+                                                 "--by", "final_error"])
+    assert result.exit_code == 0, result.output
+    best = np.argsort(open_sweep(store).final_error.values)[:2]
+    stage = Usd.Stage.Open(str(out))
+    names = sorted(p.GetName() for p in stage.GetPrimAtPath("/World").GetChildren()
+                   if p.GetName().startswith("instance_"))
+    assert names == sorted(f"instance_{i:04d}" for i in best)

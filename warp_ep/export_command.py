@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import sys
 import time as _time
+from pathlib import Path
 
 import click
 import numpy as np
@@ -141,7 +142,7 @@ def select_instances(table, *, select: str | None = None, top: int | None = None
 @click.option("--fps", type=float, default=None,
               help="export frame rate (default: every recorded frame)")
 def _export_usd(run_dir, out, select, top, by, fps):
-    """Export the selected instances of the run folder RUN_DIR to the USD stage OUT
+    """Export the selected instances of the run folder or sweep store RUN_DIR to the USD stage OUT
     (.usda text, .usdc/.usd binary). Select with --select (a pandas query over the instance
     table: index, K_0.., B_0.., T, target_x.., status and every score) and/or --top K --by SCORE
     (the K lowest; --by -SCORE for the highest)."""
@@ -173,6 +174,8 @@ def export_run_usd(run_dir, out, *, select=None, top=None, by=None, fps=None):
         path, _ = _check_path(out)  # before any loading: a bad --out fails fast
     except InputError as err:
         raise InputError("out", out, err.why) from None
+    if (Path(run_dir) / "zarr.json").exists():
+        return _export_sweep_usd(run_dir, path, select=select, top=top, by=by, fps=fps, t0=t0)
     try:
         meta, traj = load_run(run_dir)
     except InputError as err:
@@ -206,6 +209,41 @@ def export_run_usd(run_dir, out, *, select=None, top=None, by=None, fps=None):
     info = export_usd(path, model, np.asarray(traj.t, float), q,
                       instance_ids=chosen["index"].to_numpy(dtype=int), params=params,
                       scores=scores, obstacles=[obstacle] if obstacle else (), fps=fps)
+    info["seconds"] = {"load_and_select": t_load, **info["seconds"]}
+    return info, chosen
+
+
+def _export_sweep_usd(store, path, *, select, top, by, fps, t0):
+    """export-usd of a sweep store: the instances' stored ``q_path`` (the reach tasks keep 50
+    postures per instance, evenly spaced over the run) with their swept parameters and scores."""
+    from .export_usd import export_usd
+    from .models import get_model
+    from .sweep import open_sweep
+    from .sweep.report import _table
+
+    flat = open_sweep(store)
+    if "q_path" not in flat:
+        raise InputError("run_dir", str(store), f"sweep task {flat.attrs.get('task')!r} stores "
+                         "no postures (q_path) to animate")
+    table = _table(flat).rename(columns={"instance": "index"})
+    chosen = select_instances(table, select=select, top=top, by=by)
+    rows = chosen["index"].to_numpy(dtype=int)
+    for name in ("model", "duration"):
+        values = np.unique(flat[name].values[rows])
+        if values.size != 1:
+            raise InputError("select", select, f"the selected instances have different {name}s "
+                             f"{values.tolist()}; select instances of one {name}")
+    model = get_model(str(flat.model.values[rows[0]]))
+    q = np.asarray(flat.q_path.values[rows], dtype=float)
+    q = _hold_last_finite(q, [flat.q_start.values[r] for r in rows], model)
+    t = np.linspace(0.0, float(flat.duration.values[rows[0]]), q.shape[1])
+    params = [{c: row[c] for c in table.columns if c not in flat.data_vars and c != "index"}
+              for _, row in chosen.iterrows()]
+    scores = [{c: _float(row[c]) for c in table.columns if c in flat.data_vars
+               and c != "status"} for _, row in chosen.iterrows()]
+    t_load = _time.perf_counter() - t0
+    info = export_usd(path, model, t, q, instance_ids=rows, params=params, scores=scores,
+                      fps=fps)
     info["seconds"] = {"load_and_select": t_load, **info["seconds"]}
     return info, chosen
 

@@ -90,6 +90,7 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
     N = len(params["K"])
     out = {k: np.full(N, np.nan) for k in SCORE_OUTPUTS}
     out["hand_path"] = np.full((N, PATH_SAMPLES, 2), np.nan, dtype=np.float32)
+    out["q_path"] = np.full((N, PATH_SAMPLES, 3), np.nan, dtype=np.float32)
     out["status"] = np.zeros(N, dtype=np.int8)
     for idx in _groups(params, ("model", "integrator", "rest_mode", "duration", "dt")):
         model = get_model(str(params["model"][idx[0]]))
@@ -140,6 +141,7 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
                 out[k][idx] = scores[k]
         frames = np.linspace(0, len(traj.t) - 1, PATH_SAMPLES).round().astype(int)
         out["hand_path"][idx] = traj.hand[:, frames][:, :, axes]
+        out["q_path"][idx] = traj.q[:, frames]
         out["reachable"][idx] = reachable.astype(float)
         out["plan_residual"][idx] = residual
         out["status"][idx] = traj.status
@@ -153,9 +155,10 @@ def run_via_reach_task(params: dict, *, device: str = "cpu", seed: int = 0):
 _OUTPUTS = {**SCORE_OUTPUTS,
             "hand_path": f"hand (x, z) in the task plane at {PATH_SAMPLES} evenly spaced times "
                          "from 0 to duration, m (subsampled trajectory)",
+            "q_path": f"joint angles at the same {PATH_SAMPLES} times, rad (for USD export)",
             "status": STATUS_DOC}
-_SHAPES = {"hand_path": (PATH_SAMPLES, 2)}
-_DTYPES = {"hand_path": "float32"}
+_SHAPES = {"hand_path": (PATH_SAMPLES, 2), "q_path": (PATH_SAMPLES, 3)}
+_DTYPES = {"hand_path": "float32", "q_path": "float32"}
 REACH = register_task(Task(
     name="reach", params=_reach_params(False), outputs=_OUTPUTS, run=run_reach_task,
     bytes_per_instance=64 * 1024, output_shapes=_SHAPES, dtypes=_DTYPES,
