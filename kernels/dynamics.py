@@ -21,7 +21,7 @@ import warp as wp
 
 def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
                   kin: SimpleNamespace, springs: SimpleNamespace, contacts: SimpleNamespace):
-    scalar, vec3, vec6, mat33 = T.scalar, T.vec3, T.vec6, T.mat33
+    scalar, vec3, vec6 = T.scalar, T.vec3, T.vec6
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     Contact = contacts.Contact
 

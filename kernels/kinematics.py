@@ -17,7 +17,7 @@ import warp as wp
 
 
 def make_kinematics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace):
-    scalar, vec3, mat33 = T.scalar, T.vec3, T.mat33
+    scalar, vec3 = T.scalar, T.vec3
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
 
     @wp.func

@@ -29,7 +29,7 @@ RK4 = 1
 
 
 def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
-    scalar, vec3 = T.scalar, T.vec3
+    scalar = T.scalar
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     Contact = contacts.Contact
 

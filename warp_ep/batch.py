@@ -12,7 +12,6 @@ instances never interact.
 
 from __future__ import annotations
 
-import math
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 import multiprocessing
@@ -384,9 +383,6 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
         results = list(pool.map(_simulate_chunk, parts))
     return Trajectory.concatenate(results)
 
-
-def chunk_count(n: int, size: int) -> int:
-    return max(1, math.ceil(n / size))
 
 
 def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",

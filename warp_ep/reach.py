@@ -17,7 +17,7 @@ from . import plan as planning
 from . import simulator as sim
 from .batch import Batch, simulate
 from .errors import InputError
-from .models import Model, get_model, kinematics
+from .models import Model, get_model
 from .scores import score_reach
 from .trajectory import Trajectory
 
@@ -84,6 +84,3 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
                    obstacle=obstacle.as_dict() if obstacle else None)
     return ReachRun(model, batch, schedule, traj, scores, options)
 
-
-def hand_start(model: Model, q_start=None) -> np.ndarray:
-    return kinematics.end_effector(model, model.q_initial if q_start is None else q_start)

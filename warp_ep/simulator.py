@@ -5,7 +5,6 @@ Nothing here knows about tasks; :mod:`warp_ep.batch` and :mod:`warp_ep.plan` cal
 
 from __future__ import annotations
 
-import os
 from functools import lru_cache
 
 import numpy as np

@@ -2,7 +2,6 @@
 import sys
 import time
 
-import numpy as np
 
 t0 = time.time()
 

@@ -107,7 +107,7 @@ class ReachLikelihood:
     def instance_inputs(self, values: np.ndarray) -> dict:
         """K, B (M, S), ramp steps (float, M), EP postures (M, E, n), sigma (M,) and the
         reachable mask of M walkers' natural parameter values."""
-        spec, m = self.spec, self.model
+        spec = self.spec
         M = values.shape[0]
         K = np.tile(np.asarray(spec.fixed["K"]), (M, 1))
         B = np.tile(np.asarray(spec.fixed["B"]), (M, 1))
