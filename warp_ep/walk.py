@@ -42,6 +42,7 @@ WALK_PARAMS = {
     "arm_swing": (0.6, 0.0, 2.0, "shoulder flexion per degree of opposite-phase hip flexion"),
     "speed0": (1.0, 0.0, 3.0, "initial forward speed, m/s"),
     "amplitude": (1.0, 0.2, 1.5, "scale of the leg EP angles about standing"),
+    "lean": (0.0, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
 }
 
 
@@ -111,7 +112,11 @@ def walk_batch(model: Model, params: dict, *, dt: float = 1e-3) -> Batch:
     eps = gait_eps(model, v)
     hold = np.maximum(1, np.round(v["stride_time"] / 4 / dt)).astype(np.int64)
     ramp = np.maximum(1, np.round(hold * v["ramp"])).astype(np.int64)
-    q0 = eps[:, 3].copy()  # start in the posture the cycle's last EP asks for
+    q0 = eps[:, 3].copy()  # start in the posture the cycle's last EP asks for,
+    q0[:, model.dof_index("pelvis")] += v["lean"] * DEG  # leaning forward about the ankles
+    for side in ("r", "l"):
+        j = model.dof_index(f"{side}_ankle")
+        q0[:, j] = np.clip(q0[:, j] + v["lean"] * DEG, model.joint_lower[j], model.joint_upper[j])
     q0[:, model.dof_index("base_z")] = 0.0
     q0[:, model.dof_index("base_z")] = standing_height(model, q0) + 0.002
     qd0 = np.zeros_like(q0)
