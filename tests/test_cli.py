@@ -79,3 +79,18 @@ def test_reach_with_the_humanoid_in_3d(tmp_path):
     traj = np.load(out / "trajectory.npz")
     assert traj["q"].shape[2] == 33
     np.testing.assert_allclose(traj["hand"][0, -1], [0.45, -0.15, 1.1], atol=0.03)
+
+
+def test_walk_writes_a_run_folder_with_contact_forces(tmp_path):
+    out = tmp_path / "walk"
+    proc = run_cli("walk", "--duration", "1.0", "--out", str(out), "--no-picture")
+    assert "run folder" in proc.stdout
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["task"] == "walk" and meta["model"]["name"] == "humanoid-walk"
+    assert set(meta["instances"][0]["walk"]) >= {"push", "stride_time"}
+    traj = np.load(out / "trajectory.npz")
+    assert traj["q"].shape[2] == 36
+    feet = [meta["contact_names"].index(n) for n in ("r_heel", "l_heel")]
+    assert np.nanmax(traj["contact_force"][0][:, feet]) > 100.0  # the feet carry the body
+    bad = run_cli("walk", "--push", "-1", "--out", str(tmp_path / "bad"), check=False)
+    assert bad.returncode == 2 and "walk.push[0]=-1.0" in bad.stderr

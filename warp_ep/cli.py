@@ -144,6 +144,59 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
     click.echo(f"run folder: {folder}  (run.json, trajectory.npz, reach.png)")
 
 
+def _walk_options(fn):
+    """One --NAME option per walking parameter of warp_ep.walk (comma lists: one walker each)."""
+    from .walk import SEARCH_BEST, WALK_PARAMS
+
+    for name, (default, low, high, doc) in reversed(list(WALK_PARAMS.items())):
+        shown = SEARCH_BEST.get(name, default)
+        fn = click.option(f"--{name.replace('_', '-')}", name, default=None,
+                          help=f"{doc} [{low}..{high}; default {shown}]")(fn)
+    return fn
+
+
+@main.command()
+@_walk_options
+@click.option("--duration", type=float, default=6.0, show_default=True, help="s")
+@click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--out", default="outputs/walk", show_default=True, help="run folder to create")
+@click.option("--picture/--no-picture", default=True, help="a side-view strobe of walker 0")
+def walk(duration, dt, device, out, picture, **params):
+    """Walk the planar humanoid (four gait EPs per cycle, push-off at touchdown) and write a
+    run folder with contact forces. Defaults: the best walker of sweeps/walk_search.toml
+    (it falls after about two strides: docs/walking.md)."""
+    from .runfolder import check_out_dir, walk_record, write_run
+    from .walk import SEARCH_BEST, run_walk
+
+    try:
+        check_out_dir(out)
+        values = dict(SEARCH_BEST)
+        for name, text in params.items():
+            if text is not None:
+                values[name] = np.atleast_1d(_floats(text, name))
+        run = run_walk(values, duration=duration, dt=dt, device=device, record_every=20)
+
+        def draw(folder):
+            from .render import strobe
+
+            traj = run.trajectory
+            last = np.flatnonzero(np.isfinite(traj.q[0, :, 0]))[-1]
+            frames = np.linspace(0, last, 8).astype(int)
+            strobe(run.model, traj.q[0, frames], folder / "walk.png", times=traj.t[frames],
+                   title="walker 0")
+
+        folder = write_run(out, run.trajectory, walk_record(run, command=" ".join(sys.argv)),
+                           draw if picture else None)
+    except WarpEPError as err:
+        _fail(err)
+    s = run.scores
+    click.echo(f"{len(run.batch)} walker(s): {int(s['fell'].sum())} fell; time walked "
+               f"{np.round(s['time_walked'], 2).tolist()} s; steps {s['steps'].tolist()}")
+    click.echo(f"run folder: {folder}  (run.json, trajectory.npz"
+               f"{', walk.png' if picture else ''})")
+
+
 def random_reachable_targets(model, n: int, seed: int) -> np.ndarray:
     """Hand positions of random postures within the joint limits: reachable by construction."""
     from .models import kinematics

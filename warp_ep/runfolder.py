@@ -71,16 +71,25 @@ def check_out_dir(out_dir) -> Path:
 def write_reach_run(run, out_dir, *, command: str = "", seed=None, model_options=None,
                     picture: bool = True) -> Path:
     """Write ``run`` (a :class:`warp_ep.reach.ReachRun`) as a run folder; returns its path."""
+    def draw(folder: Path):
+        from .plots import reach_overview
+
+        reach_overview(run, folder / "reach.png")
+
+    record = run_record(run, command=command, seed=seed, model_options=model_options)
+    return write_run(out_dir, run.trajectory, record, draw if picture else None)
+
+
+def write_run(out_dir, trajectory, record: dict, draw=None) -> Path:
+    """The atomic run-folder writer shared by every task: trajectory.npz, run.json, and the
+    pictures ``draw(folder)`` makes, built in a temporary folder renamed into place."""
     out = check_out_dir(out_dir)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.resolve().parent))
     try:
-        run.trajectory.save(tmp / "trajectory.npz")
-        (tmp / "run.json").write_text(json.dumps(_jsonable(run_record(
-            run, command=command, seed=seed, model_options=model_options)), indent=1))
-        if picture:
-            from .plots import reach_overview
-
-            reach_overview(run, tmp / "reach.png")
+        trajectory.save(tmp / "trajectory.npz")
+        (tmp / "run.json").write_text(json.dumps(_jsonable(record), indent=1))
+        if draw is not None:
+            draw(tmp)
         if out.exists():
             out.rmdir()  # empty (checked above)
         os.chmod(tmp, 0o755)  # mkdtemp makes it private
@@ -89,6 +98,32 @@ def write_reach_run(run, out_dir, *, command: str = "", seed=None, model_options
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def walk_record(run, *, command="") -> dict:
+    """run.json of a :class:`warp_ep.walk.WalkRun`: the reach layout, with the walking
+    parameters per instance and the gait scores."""
+    b, traj = run.batch, run.trajectory
+    gait = b.gait_arrays()
+    instances = []
+    for i in range(len(b)):
+        instances.append({
+            "index": i, "K": b.stiffness[i], "B": b.damping[i], "T": b.ramp_steps[i],
+            "q_start": b.q_initial[i], "qd_start": b.qd_initial[i],
+            "walk": {k: float(v[i]) for k, v in b.labels.items()},
+            "ep_hold_steps": gait["ep_hold_steps"][i],
+            "eps": [{"q": b.ep_q[i, e], "rest_length": traj.ep_rest_length[i, e]}
+                    for e in range(b.ep_q.shape[1])],
+            "status": traj.status_names[i],
+            "scores": {k: v[i] for k, v in run.scores.items() if k != "status"},
+        })
+    return {"command": command, "created": _dt.datetime.now(_dt.timezone.utc).isoformat(
+                timespec="seconds"),
+            "versions": versions(), "task": "walk",
+            "model": {"name": run.model.name, "options": {}, "summary": run.model.summary()},
+            "options": run.options, "spring_names": list(run.model.spring_names),
+            "dof_names": list(run.model.body_names),
+            "contact_names": list(run.model.contact_names), "instances": instances}
 
 
 def run_record(run, *, command="", seed=None, model_options=None) -> dict:

@@ -65,7 +65,7 @@ def _values(params: dict, N: int) -> dict:
         bad = ~np.isfinite(v) | (v < low) | (v > high)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise InputError(f"walk.{name}[{i}]", v[i], f"must be within [{low}, {high}]")
+            raise InputError(f"walk.{name}[{i}]", float(v[i]), f"must be within [{low}, {high}]")
         out[name] = v
     return out
 
@@ -146,6 +146,7 @@ class WalkRun:
     batch: Batch
     trajectory: Trajectory
     scores: dict
+    options: dict
 
 
 def foot_contacts(model: Model, traj: Trajectory) -> np.ndarray:
@@ -179,4 +180,7 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     last = np.array([np.flatnonzero(np.isfinite(traj.q[i, :, 0]))[-1] for i in range(len(traj))])
     scores["time_walked"] = traj.t[last]
     scores["status"] = traj.status
-    return WalkRun(model, batch, traj, scores)
+    options = dict(duration=duration, dt=dt, record_every=record_every, device=device,
+                   precision=precision, workers=workers, ground=vars(ground or Ground()),
+                   fall_body="pelvis", fall_height=0.6 * hip_height)
+    return WalkRun(model, batch, traj, scores, options)
