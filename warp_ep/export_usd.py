@@ -160,8 +160,8 @@ def export_usd(path, model: Model, t, q, *, instance_ids=None, params=None, scor
                          "body names must be distinct USD identifiers other than 'obstacles'")
     _unique_names("obstacles", [o["name"] for o in obs if o["shared"]])
     _unique_names("obstacles", [o["name"] for o in obs if not o["shared"]])
-    if ground_z is None:
-        ground_z = -1.05 * radius if radius > 0 else 0.0
+    if ground_z is None:  # the model's own ground (humanoids stand on z = 0), else below it all
+        ground_z = model.meta.get("ground_z", -1.05 * radius if radius > 0 else 0.0)
     ground_z = _finite_float("ground_z", ground_z)
     src_frame = _nearest_source_frame(t, times)
 

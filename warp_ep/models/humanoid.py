@@ -422,7 +422,7 @@ def build_humanoid(base: str = "fixed", height: float = 1.75, mass: float = 70.0
                      + ("(pelvis welded at hip height, legs hanging to the ground)"
                         if base == "fixed" else
                         "on a planar floating base (slide x, slide z, pelvis pitch)")),
-        meta={"height_m": height, "mass_kg": mass, "sex": sex, "base": base,
+        meta={"height_m": height, "mass_kg": mass, "sex": sex, "base": base, "ground_z": 0.0,
               "base_mass_kg": base_mass, "leg_length_m": hip_z,
               "hip_height_m": hip_z, "waist_height_m": waist_z,
               "shoulder_height_m": shoulder_z,
