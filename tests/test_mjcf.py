@@ -376,3 +376,28 @@ def test_write_mjcf_is_atomic_and_round_trips(arm3, tmp_path, monkeypatch):
     monkeypatch.undo()
     assert path.read_text() == text
     assert sorted(os.listdir(path.parent)) == ["arm3.xml"]
+
+
+def test_ground_export_puts_a_floor_under_the_contact_spheres():
+    """export with ground=True: a floor plane and the model's contact spheres, nothing else
+    collides; a ball on a vertical slide dropped onto it comes to rest on it in MuJoCo."""
+    import mujoco
+
+    from warp_ep.models import PRISMATIC, ModelBuilder
+    from warp_ep.models.mjcf import to_mjcf
+
+    b = ModelBuilder("ball")
+    b.add_body("z", -1, joint_type=PRISMATIC, axis=(0, 0, 1), mass=1.0, inertia=(1e-3,) * 3,
+               limits=(-1, 5), q_initial=0.3, capsule=((0, 0, 0.1), (0, 0, 0.3), 0.02))
+    b.add_spring("none", -1, (0.0, 0.0, 10.0), 0, (0.0, 0.0, 0.0), 0.0, 0.0)
+    b.add_contact_sphere("ball", 0, (0, 0, 0), 0.05)
+    model = b.build(end_effector=("z", (0, 0, 0)), check_springs=False)
+    xml = to_mjcf(model, ground=True, integrator="Euler")
+    assert 'name="floor"' in xml and 'name="contact_ball"' in xml
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.qpos[0] = 0.3
+    for _ in range(3000):
+        mujoco.mj_step(m, d)
+    assert abs(d.qpos[0] - 0.05) < 2e-3  # resting on the floor on its contact sphere
+    assert abs(d.qvel[0]) < 1e-2

@@ -75,15 +75,14 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
               "contacts": bench_ground(model) is not None,
               "workers": workers, "precision": precision, "integrator": integrator, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
-    if vs_mujoco and result["contacts"]:
-        # the MJCF export has no ground plane or contact spheres yet: no like-for-like peer
-        result["mujoco_note"] = "not compared: MJCF export has no ground contact yet"
-    elif vs_mujoco:
+    if vs_mujoco:
         from . import mujoco_ref
 
         mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
+        # with contacts, MuJoCo gets the same floor and contact spheres (its own contact model)
         rate = mujoco_ref.rollout_benchmark(model, batch, steps, workers, dt=dt,
-                                            integrator=mj_integrator)
+                                            integrator=mj_integrator,
+                                            ground=result["contacts"])
         result.update({"mujoco_engine": "rollout", "mujoco_integrator": mj_integrator,
                        "mujoco_instance_steps_per_s": rate,
                        "ratio": result["instance_steps_per_s"] / rate})

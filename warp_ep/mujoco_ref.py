@@ -240,7 +240,7 @@ def rollout_states(model: Model, q0, qd0, steps: int, *, nthread: int = 1,
 
 def rollout_benchmark(model: Model, batch: int, steps: int, nthread: int,
                       dt: float = 1e-3, *, repeats: int = 3, seed: int = 0,
-                      integrator: str = "RK4") -> float:
+                      integrator: str = "RK4", ground: bool = False) -> float:
     """Instance-steps per second of ``mujoco.rollout`` on ``batch`` instances of ``model``.
 
     One MjData per thread (``nthread`` = 1 runs on the calling thread), ``integrator`` ("RK4" or
@@ -255,7 +255,7 @@ def rollout_benchmark(model: Model, batch: int, steps: int, nthread: int,
     _check_rollout_args(nthread, steps)
     if not (isinstance(batch, (int, np.integer)) and batch >= 1):
         raise InputError("batch", batch, "must be an integer >= 1")
-    mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator)
+    mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator, ground=ground)
     didx = dof_addresses(mj_model, model)
     q0, qd0 = initial_states(model, batch, seed=seed)
     init = _full_states(mj_model, mj_data, qidx, didx, q0, qd0)

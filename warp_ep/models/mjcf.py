@@ -119,7 +119,7 @@ def export_inertial(model: Model, i: int) -> tuple[float, np.ndarray, str]:
 
 
 def to_mjcf(model: Model, *, dt: float = 1e-3, integrator: str = "RK4", stiffness=None,
-            damping=None, rest_length=None, contacts: bool = False,
+            damping=None, rest_length=None, contacts: bool = False, ground: bool = False,
             limited: bool = False) -> str:
     """The MJCF XML text of ``model``; see the module docstring for the mapping.
 
@@ -177,7 +177,8 @@ def to_mjcf(model: Model, *, dt: float = 1e-3, integrator: str = "RK4", stiffnes
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
         f'  <option timestep="{_f(dt)}" gravity="{_v(model.gravity)}" '
         f'integrator="{integrator}">',
-        '    <flag contact="disable"/>' if not contacts else '    <flag contact="enable"/>',
+        '    <flag contact="disable"/>' if not (contacts or ground)
+        else '    <flag contact="enable"/>',
         "  </option>",
         "  <default>",
         '    <joint damping="0" armature="0" frictionloss="0" stiffness="0"/>',
@@ -187,6 +188,16 @@ def to_mjcf(model: Model, *, dt: float = 1e-3, integrator: str = "RK4", stiffnes
     ]
     for name, point in sites_on.get(-1, []):
         lines.append(f'    <site name={quoteattr(name)} pos="{_v(point)}"/>')
+    if ground:
+        # ground=True: the floor z = ground_z against the model's contact spheres only (as in
+        # warp_ep); spheres collide with the floor (contype 1 & conaffinity 1), not each other
+        z = float(model.meta.get("ground_z", 0.0))
+        lines.append(f'    <geom name="floor" type="plane" size="0 0 1" pos="0 0 {_f(z)}" '
+                     'contype="0" conaffinity="1" rgba="0.6 0.6 0.6 1"/>')
+    spheres: dict[int, list] = {}
+    if ground:
+        for k in range(model.n_contacts):
+            spheres.setdefault(int(model.contact_body[k]), []).append(k)
 
     order: list[int] = []  # MuJoCo's body order (depth-first)
     contact = '1' if contacts else '0'
@@ -222,6 +233,11 @@ def to_mjcf(model: Model, *, dt: float = 1e-3, integrator: str = "RK4", stiffnes
                              f"{common}/>")
         for site, point in sites_on.get(i, []):
             lines.append(f'{pad}  <site name={quoteattr(site)} pos="{_v(point)}"/>')
+        for k in spheres.get(i, []):
+            lines.append(f'{pad}  <geom name={quoteattr("contact_" + model.contact_names[k])} '
+                         f'type="sphere" pos="{_v(model.contact_point[k])}" '
+                         f'size="{_f(model.contact_radius[k])}" contype="1" conaffinity="0" '
+                         'mass="0" rgba="0.9 0.3 0.3 1"/>')
         for c in children[i]:
             emit(c, depth + 1)
         lines.append(f"{pad}</body>")
