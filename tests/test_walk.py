@@ -71,3 +71,12 @@ def test_quiet_standing_needs_stiffer_springs_than_the_defaults():
         status[scale] = int(traj.status[0])
     assert status[1.0] == 3  # fallen
     assert status[2.0] in (0, 1)  # still standing after 5 s
+
+
+def test_short_contact_gaps_are_closed():
+    from warp_ep.walk import _close_gaps
+
+    on = np.array([[1, 1, 0, 1, 1, 0, 0, 0, 0, 1, 0]], dtype=bool)
+    closed = _close_gaps(on, 2)
+    assert closed[0].tolist() == [True, True, True, True, True, False, False, False, False,
+                                  True, False]

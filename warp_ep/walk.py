@@ -149,15 +149,33 @@ class WalkRun:
     options: dict
 
 
-def foot_contacts(model: Model, traj: Trajectory) -> np.ndarray:
-    """(N, F, 2) bool: right foot, left foot on the ground (heel or toe carries load)."""
+def foot_contacts(model: Model, traj: Trajectory, min_gap: float = 0.05) -> np.ndarray:
+    """(N, F, 2) bool: right foot, left foot on the ground (heel or toe carries > 1 N).
+
+    A foot bouncing on touchdown leaves the ground for a few milliseconds; gaps shorter than
+    ``min_gap`` seconds are closed so that one touchdown counts as one heel strike."""
     names = list(model.contact_names)
     force = np.nan_to_num(traj.contact_force)
+    frame_dt = float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else 1.0
+    gap = int(np.ceil(min_gap / frame_dt))
     feet = []
     for side in ("r", "l"):
         k = [names.index(f"{side}_heel"), names.index(f"{side}_toe")]
-        feet.append(force[:, :, k].sum(axis=-1) > 1.0)
+        feet.append(_close_gaps(force[:, :, k].sum(axis=-1) > 1.0, gap))
     return np.stack(feet, axis=-1)
+
+
+def _close_gaps(on: np.ndarray, gap: int) -> np.ndarray:
+    """Fill runs of False no longer than ``gap`` frames that lie between True frames (N, F)."""
+    out = on.copy()
+    for i in range(on.shape[0]):
+        idx = np.flatnonzero(on[i])
+        if idx.size < 2:
+            continue
+        jumps = np.flatnonzero((np.diff(idx) > 1) & (np.diff(idx) <= gap + 1))
+        for j in jumps:
+            out[i, idx[j]:idx[j + 1]] = True
+    return out
 
 
 def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk",
