@@ -113,7 +113,6 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
                 sched = plan_reach(model, world[k:k + 1], q_start[k:k + 1], obstacle=box,
                                    clearance=clearance, device=device)
                 ep_q[k, :sched.ep_q.shape[1]] = sched.ep_q[0]
-                ep_q[k, 1] = sched.ep_q[0, -1]
                 n_eps[k], reachable[k] = sched.n_eps[0], sched.reachable[0]
                 residual[k] = sched.residual[0]
         else:
