@@ -5,7 +5,8 @@ EPs, no recording but the final frame), after a warm-up run that excludes kernel
 the figure is the median of ``repeats`` runs. ``workers > 1`` (CPU) uses a persistent process
 pool, each worker holding a contiguous slice of the batch, so process start-up is not timed.
 With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` (CPU) with
-``nthread = workers`` at the same dt, steps, batch and integrator (our semi-implicit Euler
+``nthread = workers``, or in MuJoCo Warp with CUDA-graph capture on a CUDA device
+(:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
 against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
 rollout records the state of every step; warp_ep records only the final frame here.
 """
@@ -76,14 +77,21 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
               "workers": workers, "precision": precision, "integrator": integrator, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
     if vs_mujoco:
-        from . import mujoco_ref
-
         mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
         # with contacts, MuJoCo gets the same floor and contact spheres (its own contact model)
-        rate = mujoco_ref.rollout_benchmark(model, batch, steps, workers, dt=dt,
-                                            integrator=mj_integrator,
-                                            ground=result["contacts"])
-        result.update({"mujoco_engine": "rollout", "mujoco_integrator": mj_integrator,
+        if device.startswith("cuda"):
+            from .mjwarp_ref import mjwarp_benchmark
+
+            engine = "mujoco_warp"
+            rate = mjwarp_benchmark(model, batch, steps, dt=dt, integrator=mj_integrator,
+                                    ground=result["contacts"], repeats=repeats, device=device)
+        else:
+            from .mujoco_ref import rollout_benchmark
+
+            engine = "rollout"
+            rate = rollout_benchmark(model, batch, steps, workers, dt=dt,
+                                     integrator=mj_integrator, ground=result["contacts"])
+        result.update({"mujoco_engine": engine, "mujoco_integrator": mj_integrator,
                        "mujoco_instance_steps_per_s": rate,
                        "ratio": result["instance_steps_per_s"] / rate})
     return result

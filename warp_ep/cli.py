@@ -234,7 +234,9 @@ def export_mjcf(model_name, out, dt, integrator):
 @click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32")
 @click.option("--integrator", type=click.Choice(["euler", "rk4"]), default="euler")
 @click.option("--repeats", type=int, default=3, show_default=True)
-@click.option("--vs-mujoco", is_flag=True, help="also time mujoco.rollout on the exported MJCF")
+@click.option("--vs-mujoco", is_flag=True,
+              help="also time MuJoCo on the exported MJCF (mujoco.rollout on cpu, "
+                   "MuJoCo Warp on cuda)")
 @click.option("--json", "as_json", is_flag=True, help="(output is always one JSON object per line)")
 def bench(models, batches, steps, device, workers, precision, integrator, repeats, vs_mujoco,
           as_json):

@@ -215,8 +215,10 @@ def _check_rollout_args(nthread, steps) -> None:
 
 
 def rollout_states(model: Model, q0, qd0, steps: int, *, nthread: int = 1,
-                   dt: float = 1e-3, integrator: str = "RK4") -> tuple[np.ndarray, np.ndarray]:
-    """Roll a batch out with ``mujoco.rollout`` (default springs, no ramp).
+                   dt: float = 1e-3, integrator: str = "RK4",
+                   ground: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Roll a batch out with ``mujoco.rollout`` (default springs, no ramp; ``ground`` adds
+    the floor and contact spheres).
 
     Returns ``(q, qd)`` of shape (N, steps, n) in warp_ep dof order: the states after steps
     1 .. steps. The same call as :func:`rollout_benchmark`, for checking it.
@@ -224,7 +226,7 @@ def rollout_states(model: Model, q0, qd0, steps: int, *, nthread: int = 1,
     mujoco = _mujoco()
     from mujoco import rollout
     _check_rollout_args(nthread, steps)
-    mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator)
+    mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator, ground=ground)
     didx = dof_addresses(mj_model, model)
     q0 = np.atleast_2d(np.asarray(q0, dtype=float))
     q0 = _batch_array(q0, (q0.shape[0], model.n_dof), "q0")
