@@ -10,6 +10,9 @@ Inner iterations take Levenberg-Marquardt-damped steps
 ``(rho J^T J + mu I) dq = -grad L`` (joints pressed against a limit are held), accepted only if
 ``L`` falls; ``mu`` shrinks on success and grows on failure. Each outer iteration updates the
 multiplier ``lam += rho (f(q) - x_D)``; the posture after each is recorded (Fig. 2 right).
+Only the joints with ``planned[j] = 1`` move (warp_ep.plan.planned_joints: the chain from the
+base to the hand; for the humanoid, the torso and the reaching arm without its fingers); the
+others keep their start angles.
 """
 
 
@@ -56,8 +59,8 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
         return wp.clamp(value, m.joint_lower[j], m.joint_upper[j])
 
     @T.kernel("planning")
-    def torres_zipser(m: ModelArrays, target: wp.array(dtype=vec3), beta0: scalar,
-                      tol: scalar, s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
+    def torres_zipser(m: ModelArrays, target: wp.array(dtype=vec3),
+                      planned: wp.array(dtype=wp.int32), beta0: scalar, tol: scalar, s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
                       path: wp.array3d(dtype=scalar), n_iters: wp.array(dtype=wp.int32),
                       residual: wp.array(dtype=scalar)):
         """Eq. 2 from the posture already in q; path[i, k] is the posture after k steps."""
@@ -73,7 +76,8 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
             e = target[i] - x
             for j in range(m.n_dof):
                 jte = w.jac[i, 0, j] * e[0] + w.jac[i, 1, j] * e[1] + w.jac[i, 2, j] * e[2]
-                w.q_trial[i, j] = clamp_to_limits(m, q[i, j] + beta * jte / r, j)
+                w.q_trial[i, j] = clamp_to_limits(m, q[i, j] + beta * scalar(planned[j]) * jte / r,
+                                                  j)
             x_new = hand_and_jacobian(m, i, w.q_trial, s, w)
             r_new = wp.length(target[i] - x_new)
             if r_new < r:
@@ -128,7 +132,8 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
             w.step[i, r] = v / w.hess[i, r, r]
 
     @T.kernel("planning")
-    def energy_min(m: ModelArrays, target: wp.array(dtype=vec3), rho: scalar, mu0: scalar,
+    def energy_min(m: ModelArrays, target: wp.array(dtype=vec3),
+                   planned: wp.array(dtype=wp.int32), rho: scalar, mu0: scalar,
                    inner_iters: int, s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
                    path: wp.array3d(dtype=scalar), residual: wp.array(dtype=scalar),
                    energy: wp.array(dtype=scalar)):
@@ -155,6 +160,8 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                     at_upper = q[i, j] >= m.joint_upper[j] and g < scalar(0.0)
                     if at_lower or at_upper:
                         g = scalar(0.0)  # held at its limit: drop from this step
+                    if planned[j] == 0:
+                        g = scalar(0.0)  # not planned (off the hand's chain, or a finger)
                     w.grad[i, j] = g
                 for r in range(n):
                     for c in range(n):

@@ -94,3 +94,41 @@ def test_walk_writes_a_run_folder_with_contact_forces(tmp_path):
     assert np.nanmax(traj["contact_force"][0][:, feet]) > 100.0  # the feet carry the body
     bad = run_cli("walk", "--push", "-1", "--out", str(tmp_path / "bad"), check=False)
     assert bad.returncode == 2 and "walk.push[0]=-1.0" in bad.stderr
+
+
+def test_humanoid_reaches_over_a_table_with_a_via_point(tmp_path):
+    """Issue 3 item 3: the 3-D reach around an obstacle. The hand starts below a table top and
+    the target is above it: the direct reach cuts through the table's near edge, the via-point
+    reach (EP 1 at the corner of the table grown by the clearance, then the target) passes it.
+    Springs at twice their default stiffness (with the defaults the arm sags ~1 cm less clear)."""
+    from warp_ep import plan as planning
+    from warp_ep.models import get_model
+    from warp_ep.reach import run_reach
+
+    model = get_model("humanoid")
+    table = planning.Box(center=(0.42, -0.2, 0.85), size=(0.3, 0.5, 0.04))
+    target = np.array([[0.42, -0.2, 0.95]])
+    kw = dict(stiffness=2 * model.spring_stiffness[None], duration=4.0, switch_tol=0.02,
+              ramp_steps=800)
+    lo = np.array(table.center) - np.array(table.size) / 2
+    hi = np.array(table.center) + np.array(table.size) / 2
+
+    def depth_inside(hand):  # > 0 where the hand point is inside the table
+        return np.min(np.minimum(hand - lo, hi - hand), axis=-1)
+
+    direct = run_reach(model, target, **kw)
+    assert depth_inside(direct.trajectory.hand[0]).max() > 0.01
+    via = run_reach(model, target, obstacle=table, clearance=0.05, **kw)
+    assert via.plan.needs_via[0] and via.plan.n_eps[0] == 2
+    assert depth_inside(via.trajectory.hand[0]).max() < 0.0
+    np.testing.assert_allclose(via.trajectory.hand[0, -1], target[0], atol=0.01)
+    # the same reach from the command line, with a 3-D obstacle
+    out = tmp_path / "via"
+    run_cli("reach", "--model", "humanoid", "--targets", "0.42,-0.2,0.95",
+            "--obstacle", "0.42,-0.2,0.85,0.3,0.5,0.04", "--duration", "1.0", "--out", str(out),
+            "--no-progress")
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["options"]["obstacle"]["size"] == [0.3, 0.5, 0.04]
+    bad = run_cli("reach", "--model", "humanoid", "--obstacle", "1,2,3", "--out",
+                  str(tmp_path / "bad"), check=False)
+    assert bad.returncode == 2 and "cx,cy,cz,sx,sy,sz" in bad.stderr

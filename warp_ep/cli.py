@@ -83,7 +83,8 @@ def main():
 @click.option("--device", default=None, help="cpu (default), cuda or cuda:N")
 @click.option("--workers", type=int, default=None, help="CPU processes (default 1)")
 @click.option("--obstacle", default=None,
-              help="a desk 'cx,cz,sx,sz' (centre and size in the task plane, m)")
+              help="a box obstacle: 'cx,cz,sx,sz' (a desk in the task plane of a planar "
+                   "model) or 'cx,cy,cz,sx,sy,sz' (3-D centre and size), m")
 @click.option("--config", "config", default=None, help="TOML file with any of these options")
 @click.option("--seed", type=int, default=None)
 @click.option("--skip-unreachable", is_flag=True, default=None,
@@ -117,9 +118,13 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
         box = None
         if cfg.get("obstacle") is not None:
             o = np.asarray(cfg["obstacle"], dtype=float).ravel()
-            if o.shape != (4,):
-                raise click.BadParameter(f"obstacle={cfg['obstacle']!r}: expected cx,cz,sx,sz")
-            box = planning.Box(center=(o[0], 0.0, o[1]), size=(o[2], 1.0, o[3]))
+            if o.shape == (4,):  # a desk in the task plane of a planar model
+                box = planning.Box(center=(o[0], 0.0, o[1]), size=(o[2], 1.0, o[3]))
+            elif o.shape == (6,):
+                box = planning.Box(center=tuple(o[:3]), size=tuple(o[3:]))
+            else:
+                raise click.BadParameter(f"obstacle={cfg['obstacle']!r}: expected cx,cz,sx,sz "
+                                         "or cx,cy,cz,sx,sy,sz")
         run = run_reach(
             m, None if targets_arr is None else np.asarray(targets_arr, dtype=float),
             stiffness=cfg.get("K"), damping=cfg.get("B"), ramp_steps=cfg.get("T", 600),

@@ -7,7 +7,8 @@
 * Fig. 7       -- hand path and speed profile. The paper compares with captured human reaches,
   which are not available here; the reference drawn is the minimum-jerk profile (Flash & Hogan
   1985) with the same end points and duration, the usual model of such data;
-* Figs. 5, 6 in 3-D (pyvista strobes); Fig. 8 -- the four EPs of a gait cycle; Fig. 9 -- the
+* Figs. 5, 6 in 3-D (pyvista strobes), and Fig. 6 with the humanoid reaching over a table edge
+  through a via point; Fig. 8 -- the four EPs of a gait cycle; Fig. 9 -- the
   humanoid walking from two views (the best walker found so far, which falls after about two
   strides: docs/walking.md). Fig. 10 (grasp) is not reproduced yet.
 
@@ -29,6 +30,9 @@ FIG2_TARGET = np.array([[0.30, 0.25]])  # above and in front of the shoulder, as
 FIG5_TARGET = np.array([[0.45, -0.15]])
 DESK = planning.Box(center=(0.62, 0.0, -0.25), size=(0.3, 1.0, 0.04))
 FIG6_TARGET = np.array([[0.58, -0.18]])
+# Fig. 6 with the humanoid in 3-D: from the hanging arm over the near edge of a table top
+TABLE = planning.Box(center=(0.42, -0.2, 0.85), size=(0.3, 0.5, 0.04))
+TABLE_TARGET = np.array([[0.42, -0.2, 0.95]])
 
 
 def _joint_points(model, q: np.ndarray) -> np.ndarray:
@@ -184,6 +188,26 @@ def figures_3d(out: Path, model=None) -> list[Path]:
     return paths
 
 
+def figure6_humanoid(out: Path) -> list[Path]:
+    """Fig. 6 in 3-D with the 33-DOF humanoid: the right hand reaches from below a table top
+    to a point above it through a via-point EP at the table's near edge (springs at twice
+    their default stiffness; see tests/test_cli.py)."""
+    from .render import pick_frames, strobe
+
+    model = get_model("humanoid")
+    run = run_reach(model, TABLE_TARGET, obstacle=TABLE, clearance=0.05,
+                    stiffness=2 * model.spring_stiffness[None], switch_tol=0.02,
+                    ramp_steps=800, duration=3.0, record_every=10)
+    q = run.trajectory.q[0]
+    frames = pick_frames(model, q, 5)
+    path = out / "fig6_humanoid_table_strobe.png"
+    strobe(model, q[frames], path, obstacles=(TABLE.as_dict(),), view=["side", "iso"],
+           title="Fig. 6 in 3-D: the humanoid reaching over a table edge via a via point",
+           times=run.trajectory.t[frames], trail=run.trajectory.hand[0],
+           targets=run.plan.targets[:1])
+    return [path]
+
+
 def figures_8_9(out: Path) -> list[Path]:
     """Fig. 8: the four EPs of one gait cycle; Fig. 9: the humanoid walking, two views (the
     best walker of the walking search, which falls after about two strides: docs/walking.md)."""
@@ -209,7 +233,7 @@ def figures_8_9(out: Path) -> list[Path]:
 
 
 FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6, "fig5_6_3d": figures_3d,
-           "fig8_9": figures_8_9}
+           "fig6_humanoid": figure6_humanoid, "fig8_9": figures_8_9}
 
 
 def make_figures(out_dir, only=None) -> list[Path]:

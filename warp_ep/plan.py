@@ -68,6 +68,20 @@ def _start_postures(model: Model, q_start, N: int) -> np.ndarray:
     return q
 
 
+def planned_joints(model: Model) -> np.ndarray:
+    """1 for each joint the planner moves, else 0: the joints on the chain from the base to the
+    end effector, less those named in ``model.meta["hand_dofs"]`` (the humanoid's fingers: the
+    hand shape is a separate EP, paper §III-C). Joints off that chain cannot move the hand, and
+    letting Eq. 3 lower their own weight (the other arm sagging to its limits) is not the task."""
+    hand = set(model.meta.get("hand_dofs", ()))
+    mask = np.zeros(model.n_dof, dtype=np.int32)
+    b = model.end_effector_body
+    while b >= 0:
+        mask[b] = model.body_names[b] not in hand
+        b = model.parent[b]
+    return mask
+
+
 def _plan_buffers(model: Model, N: int, iters: int, q: np.ndarray, targets: np.ndarray,
                   device: str, precision: str):
     sim.check_device(device)
@@ -84,6 +98,7 @@ def _plan_buffers(model: Model, N: int, iters: int, q: np.ndarray, targets: np.n
         s=sim.make_scratch(precision, N, n, device), w=w,
         q=sim.to_device(q, T.scalar, device),
         target=sim.to_device(targets, T.vec3, device),
+        planned=wp.array(planned_joints(model), dtype=wp.int32, device=device),
         path=wp.zeros((N, iters + 1, n), dtype=T.scalar, device=device),
         residual=wp.zeros(N, dtype=T.scalar, device=device),
         scalar=T.scalar,
@@ -104,7 +119,7 @@ def torres_zipser(model: Model, targets, q_start=None, *, beta: float = 0.02,
     n_iters = wp.zeros(N, dtype=wp.int32, device=device)
     K = sim.kernels(precision)
     sim.launch(K.planning.torres_zipser, N,
-               [buf["m"], buf["target"], buf["scalar"](beta), buf["scalar"](tol), buf["s"],
+               [buf["m"], buf["target"], buf["planned"], buf["scalar"](beta), buf["scalar"](tol), buf["s"],
                 buf["w"], buf["q"], buf["path"], n_iters, buf["residual"]], device)
     q = buf["q"].numpy()
     residual = buf["residual"].numpy().astype(float)
@@ -136,7 +151,7 @@ def minimum_energy_posture(model: Model, targets, q_start=None, *, rho: float = 
     wp, K = sim.warp(), sim.kernels(precision)
     energy = wp.zeros(N, dtype=buf["scalar"], device=device)
     sim.launch(K.planning.energy_min, N,
-               [buf["m"], buf["target"], buf["scalar"](rho), buf["scalar"](mu),
+               [buf["m"], buf["target"], buf["planned"], buf["scalar"](rho), buf["scalar"](mu),
                 int(inner_iters), buf["s"], buf["w"], buf["q"], buf["path"], buf["residual"],
                 energy], device)
     residual = buf["residual"].numpy().astype(float)

@@ -423,6 +423,9 @@ def build_humanoid(base: str = "fixed", height: float = 1.75, mass: float = 70.0
                         if base == "fixed" else
                         "on a planar floating base (slide x, slide z, pelvis pitch)")),
         meta={"height_m": height, "mass_kg": mass, "sex": sex, "base": base, "ground_z": 0.0,
+              # joints the reach planner holds (plan.py): the right hand's fingers, and the
+              # torso (Eq. 3 on an upright trunk, an inverted pendulum, bows it to a limit)
+              "hand_dofs": [p.name for p in finger_plans] + ["torso"],
               "base_mass_kg": base_mass, "leg_length_m": hip_z,
               "hip_height_m": hip_z, "waist_height_m": waist_z,
               "shoulder_height_m": shoulder_z,
