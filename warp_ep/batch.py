@@ -279,8 +279,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
                          spring_mode=spring_mode, device=device, precision=precision)
 
-    def arr(values, dtype=T.scalar):
-        return sim.to_device(values, dtype, device)
+    def arr(values, dtype=T.scalar):  # per-instance arrays, in the device's layout
+        return sim.instance_array(values, dtype, device)
 
     m = sim.upload_model(model, device, precision)
     p = K.step.Params()
@@ -316,16 +316,16 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     r = K.step.Recorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
     nan = np.nan
-    r.q = wp.full((N, n_frames, n), nan, dtype=T.scalar, device=device)
-    r.qd = wp.full((N, n_frames, n), nan, dtype=T.scalar, device=device)
-    r.hand = wp.full((N, n_frames, 3), nan, dtype=T.scalar, device=device)
-    r.energy = wp.full((N, n_frames), nan, dtype=T.scalar, device=device)
-    r.contact_force = wp.full((N, n_frames, model.n_contacts), nan, dtype=T.scalar,
-                              device=device)
+    r.q = sim.instance_zeros((N, n_frames, n), T.scalar, device, fill=nan)
+    r.qd = sim.instance_zeros((N, n_frames, n), T.scalar, device, fill=nan)
+    r.hand = sim.instance_zeros((N, n_frames, 3), T.scalar, device, fill=nan)
+    r.energy = sim.instance_zeros((N, n_frames), T.scalar, device, fill=nan)
+    r.contact_force = sim.instance_zeros((N, n_frames, model.n_contacts), T.scalar, device,
+                                         fill=nan)
 
     w = K.step.Work()
     for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
-        setattr(w, name, wp.zeros((N, n), dtype=T.scalar, device=device))
+        setattr(w, name, sim.instance_zeros((N, n), T.scalar, device))
     s = sim.make_scratch(precision, N, n, device)
 
     sim.launch(K.step.record_initial, N, [m, p, x, r, s], device)
@@ -345,7 +345,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         bar.close()
 
     status = x.status.numpy().astype(np.int8)
-    qd_final = x.qd.numpy()
+    qd_final = sim.to_numpy(x.qd)
     ramp_done = (x.ep_index.numpy() == batch.n_eps - 1) & \
         (x.ramp_step.numpy() >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
     settled = (status == RUNNING) & ramp_done & (np.abs(qd_final).max(axis=1) < settle_speed)
@@ -353,9 +353,9 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     return Trajectory(
         model_name=model.name, dt=dt, record_every=int(record_every),
         t=np.arange(n_frames) * dt * record_every,
-        q=r.q.numpy(), qd=r.qd.numpy(), hand=r.hand.numpy(), energy=r.energy.numpy(),
-        contact_force=r.contact_force.numpy(),
-        status=status, ep_start_step=x.ep_start_step.numpy(), ep_rest_length=ep_rest,
+        q=sim.to_numpy(r.q), qd=sim.to_numpy(r.qd), hand=sim.to_numpy(r.hand),
+        energy=sim.to_numpy(r.energy), contact_force=sim.to_numpy(r.contact_force),
+        status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
 
@@ -396,8 +396,8 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     S = model.n_springs
 
     def arr(values, shape):
-        return sim.to_device(np.broadcast_to(np.asarray(values, dtype=float), shape), T.scalar,
-                             device)
+        return sim.instance_array(np.broadcast_to(np.asarray(values, dtype=float), shape),
+                                  T.scalar, device)
 
     p = K.step.Params()
     p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
@@ -406,8 +406,8 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     x = K.step.State()
     x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))
     w = K.step.Work()
-    w.qdd = wp.zeros((M, n), dtype=T.scalar, device=device)
+    w.qdd = sim.instance_zeros((M, n), T.scalar, device)
     sim.launch(K.step.accelerations, M,
                [sim.upload_model(model, device, precision), p, x, w,
                 sim.make_scratch(precision, M, n, device)], device)
-    return w.qdd.numpy()
+    return sim.to_numpy(w.qdd)

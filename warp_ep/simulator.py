@@ -5,6 +5,7 @@ Nothing here knows about tasks; :mod:`warp_ep.batch` and :mod:`warp_ep.plan` cal
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from functools import lru_cache
 
 import numpy as np
@@ -67,6 +68,71 @@ def to_device(values, dtype, device: str):
     return wp.array(np.ascontiguousarray(values), dtype=dtype, device=device)
 
 
+# ---- memory layout of per-instance arrays -----------------------------------------------------
+# Kernels index per-instance arrays as [instance, body, ...] with one thread per instance. On a
+# GPU, neighbouring threads (instances) should touch neighbouring addresses, so there the instance
+# axis is the innermost (fastest-varying) one in memory: "body-major". On the CPU one thread walks
+# its own instance's rows, so the instance axis stays outermost: "instance-major". Warp arrays
+# carry strides, so a body-major array is an ordinary contiguous allocation of shape
+# (body, ..., instance) seen through a transposed view of shape (instance, body, ...): the
+# kernel source is the same for both layouts.
+LAYOUTS = ("instance-major", "body-major")
+_forced_layout: str | None = None
+
+
+def layout_for(device: str) -> str:
+    """The layout of per-instance arrays on ``device`` (unless forced by :func:`forced_layout`)."""
+    if _forced_layout is not None:
+        return _forced_layout
+    return "body-major" if str(device).startswith("cuda") else "instance-major"
+
+
+@contextmanager
+def forced_layout(layout: str):
+    """Use ``layout`` on every device inside the block (tests, benchmarks)."""
+    global _forced_layout
+    if layout not in LAYOUTS:
+        raise InputError("layout", layout, f"must be one of {list(LAYOUTS)}")
+    previous, _forced_layout = _forced_layout, layout
+    try:
+        yield
+    finally:
+        _forced_layout = previous
+
+
+def _instance_view(base, ndim: int):
+    """The (instance, ...) view of a body-major allocation of shape (..., instance)."""
+    return base.transpose(axes=(ndim - 1, *range(ndim - 1)))
+
+
+def instance_zeros(shape: tuple, dtype, device: str, fill=None):
+    """A per-instance array of ``shape`` = (instance, ...) in the device's layout, zeroed (or
+    filled with ``fill``)."""
+    wp = warp()
+    shape = tuple(int(k) for k in shape)
+    body_major = len(shape) > 1 and layout_for(device) == "body-major"
+    alloc = (*shape[1:], shape[0]) if body_major else shape
+    base = (wp.zeros(alloc, dtype=dtype, device=device) if fill is None
+            else wp.full(alloc, fill, dtype=dtype, device=device))
+    return _instance_view(base, len(shape)) if body_major else base
+
+
+def instance_array(values, dtype, device: str):
+    """NumPy (instance, ..., [components of dtype]) -> a per-instance Warp array in the device's
+    layout (a copy)."""
+    values = np.asarray(values)
+    ndim = values.ndim - len(getattr(dtype, "_shape_", ()))
+    if ndim < 2 or layout_for(device) != "body-major":
+        return to_device(values, dtype, device)
+    moved = np.moveaxis(values, 0, ndim - 1)  # instance axis innermost, before the components
+    return _instance_view(to_device(moved, dtype, device), ndim)
+
+
+def to_numpy(array) -> np.ndarray:
+    """A Warp array as a C-contiguous NumPy array, whatever its layout."""
+    return np.ascontiguousarray(array.numpy())
+
+
 def upload_model(model: Model, device: str, precision: str):
     """The model as a ``ModelArrays`` struct on ``device`` (cached per model, device, precision)."""
     key = (id(model), device, precision)
@@ -108,24 +174,25 @@ _MODEL_CACHE: dict = {}
 
 
 def make_scratch(precision: str, rows: int, n_dof: int, device: str):
-    """Per-(instance, body) working memory of the dynamics for ``rows`` instances."""
-    wp, K = warp(), kernels(precision)
+    """Per-(instance, body) working memory of the dynamics for ``rows`` instances, in the
+    device's layout."""
+    K = kernels(precision)
     T = K.types
     s = K.structs.Scratch()
     shape = (rows, n_dof)
-    s.rot = wp.zeros(shape, dtype=T.mat33, device=device)
-    s.pos = wp.zeros(shape, dtype=T.vec3, device=device)
-    s.motion = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.vel = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.bias_acc = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.art_inertia = wp.zeros(shape, dtype=T.mat66, device=device)
-    s.art_force = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.u_vec = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.d_inv = wp.zeros(shape, dtype=T.scalar, device=device)
-    s.u_scalar = wp.zeros(shape, dtype=T.scalar, device=device)
-    s.acc = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.f_ext = wp.zeros(shape, dtype=T.vec6, device=device)
-    s.tau = wp.zeros(shape, dtype=T.scalar, device=device)
+    s.rot = instance_zeros(shape, T.mat33, device)
+    s.pos = instance_zeros(shape, T.vec3, device)
+    s.motion = instance_zeros(shape, T.vec6, device)
+    s.vel = instance_zeros(shape, T.vec6, device)
+    s.bias_acc = instance_zeros(shape, T.vec6, device)
+    s.art_inertia = instance_zeros(shape, T.mat66, device)
+    s.art_force = instance_zeros(shape, T.vec6, device)
+    s.u_vec = instance_zeros(shape, T.vec6, device)
+    s.d_inv = instance_zeros(shape, T.scalar, device)
+    s.u_scalar = instance_zeros(shape, T.scalar, device)
+    s.acc = instance_zeros(shape, T.vec6, device)
+    s.f_ext = instance_zeros(shape, T.vec6, device)
+    s.tau = instance_zeros(shape, T.scalar, device)
     return s
 
 
@@ -144,9 +211,9 @@ def contact_params(precision: str, ground, rows: int, n_contacts: int, device: s
     (c.offset, c.stiffness, c.damping, c.friction, c.tangential_stiffness,
      c.tangential_damping) = (T.scalar(v) for v in values)
     shape = (rows, n_contacts)
-    c.anchor = wp.zeros(shape, dtype=T.vec3, device=device)
-    c.anchored = wp.zeros(shape, dtype=wp.int32, device=device)
-    c.normal_force = wp.zeros(shape, dtype=T.scalar, device=device)
+    c.anchor = instance_zeros(shape, T.vec3, device)
+    c.anchored = instance_zeros(shape, wp.int32, device)
+    c.normal_force = instance_zeros(shape, T.scalar, device)
     return c
 
 
@@ -166,7 +233,7 @@ def postures_kernel_call(model: Model, kernel_name: str, q: np.ndarray, *, devic
     rows = q.shape[0]
     m = upload_model(model, device, precision)
     s = make_scratch(precision, rows, model.n_dof, device)
-    q_dev = to_device(q, K.types.scalar, device)
-    out = wp.zeros(out_shape(rows), dtype=out_dtype or K.types.scalar, device=device)
+    q_dev = instance_array(q, K.types.scalar, device)
+    out = instance_zeros(out_shape(rows), out_dtype or K.types.scalar, device)
     launch(getattr(K.statics, kernel_name), rows, [m, q_dev, *extra, s, out], device)
-    return out.numpy()
+    return to_numpy(out)

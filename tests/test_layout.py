@@ -1,0 +1,76 @@
+"""Memory layout of per-instance arrays: body-major (the CUDA layout, instance axis innermost in
+memory) must give bit-identical results to instance-major (the CPU layout). There is no GPU in CI,
+so the body-major layout is forced on the CPU here; the kernels see strided views either way."""
+
+import numpy as np
+import pytest
+
+from warp_ep import simulator as sim
+from warp_ep.batch import Ground, forward_dynamics, simulate
+from warp_ep.bench import bench_batch
+from warp_ep.errors import InputError
+from warp_ep.models import get_model
+
+
+def test_default_layouts_per_device():
+    assert sim.layout_for("cpu") == "instance-major"
+    assert sim.layout_for("cuda:0") == "body-major"
+    with sim.forced_layout("body-major"):
+        assert sim.layout_for("cpu") == "body-major"
+    assert sim.layout_for("cpu") == "instance-major"
+    with pytest.raises(InputError):
+        with sim.forced_layout("diagonal"):
+            pass
+
+
+def test_body_major_arrays_are_strided_views():
+    K = sim.kernels("float32")
+    with sim.forced_layout("body-major"):
+        s = sim.make_scratch("float32", 5, 7, "cpu")
+        values = np.arange(5 * 7 * 3, dtype=np.float32).reshape(5, 7, 3)
+        a = sim.instance_array(values, K.types.vec3, "cpu")
+        r = sim.instance_zeros((5, 4, 7), K.types.scalar, "cpu", fill=np.nan)
+    item = 9 * 4  # one float32 mat33
+    assert s.rot.shape == (5, 7) and s.rot.strides == (item, 5 * item)  # instance innermost
+    assert a.shape == (5, 7) and a.strides == (12, 5 * 12)
+    np.testing.assert_array_equal(sim.to_numpy(a), values)
+    assert r.shape == (5, 4, 7) and r.strides == (4, 4 * 5 * 7, 4 * 5)
+    assert np.isnan(sim.to_numpy(r)).all()
+    plain = sim.make_scratch("float32", 5, 7, "cpu")
+    assert plain.rot.strides == (7 * item, item)
+
+
+def run_both(fn):
+    plain = fn()
+    with sim.forced_layout("body-major"):
+        strided = fn()
+    return plain, strided
+
+
+@pytest.mark.parametrize("model_name,integrator,ground", [
+    ("arm3", "rk4", False), ("humanoid", "euler", False), ("humanoid-walk", "euler", True)])
+def test_body_major_simulation_is_bit_identical(model_name, integrator, ground):
+    model = get_model(model_name)
+    batch = bench_batch(model, 6, seed=3)
+
+    def run():
+        return simulate(batch, duration=0.2, record_every=20, integrator=integrator,
+                        ground=Ground() if ground else None)
+
+    plain, strided = run_both(run)
+    assert np.isfinite(plain.q).all() and np.abs(plain.q[:, -1] - plain.q[:, 0]).max() > 1e-3
+    for name in ("q", "qd", "hand", "energy", "contact_force", "status", "ep_start_step"):
+        np.testing.assert_array_equal(getattr(strided, name), getattr(plain, name), name)
+    if ground:
+        assert np.nanmax(plain.contact_force) > 0  # the contact path really ran
+
+
+def test_body_major_forward_dynamics_is_bit_identical():
+    model = get_model("humanoid")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(model.joint_lower, model.joint_upper, size=(4, model.n_dof))
+    qd = rng.normal(size=(4, model.n_dof))
+    rest = np.full((4, model.n_springs), 0.1)
+    plain, strided = run_both(lambda: forward_dynamics(model, q, qd, rest, 1e3, 50.0))
+    assert np.abs(plain).max() > 0
+    np.testing.assert_array_equal(strided, plain)
