@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# 10^6 humanoid reaches of 1 s on one GPU (issue 7), timed end to end (planning, simulation,
+# scoring, store writes). Run on the device machine after .gpu/install.sh:
+#   bash tests/gpu/sweep_1m.sh
+set -uo pipefail
+export PYTHONPATH=/tmp/site:$PWD
+python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/null 2>&1 || true
+nvidia-smi --query-gpu=name --format=csv,noheader | tee -a $OUT/gpu.txt
+store=/tmp/humanoid_reach_1m.zarr
+rm -rf $store /tmp/warmup.zarr
+# compile the kernels first (a 128-instance sweep of the same task), so the timing is the run
+python3 -m warp_ep.cli sweep sweeps/humanoid_reach_small.toml --out /tmp/warmup.zarr --device cuda --quiet >/dev/null 2>&1
+/usr/bin/time -v python3 -m warp_ep.cli sweep sweeps/humanoid_reach_1m.toml --out $store --device cuda --quiet 2> $OUT/time.txt | tail -2
+grep -E "Elapsed|Maximum resident" $OUT/time.txt
+python3 - <<'PY' | tee $OUT/summary.txt
+import numpy as np
+from warp_ep.sweep import open_sweep
+ds = open_sweep("/tmp/humanoid_reach_1m.zarr")
+st = ds.status.values
+print("instances", st.size, "status counts", dict(zip(*np.unique(st, return_counts=True))))
+print("final_error median", float(np.nanmedian(ds.final_error.values)))
+PY
