@@ -10,8 +10,11 @@ store=/tmp/humanoid_reach_1m.zarr
 rm -rf $store /tmp/warmup.zarr
 # compile the kernels first (a 128-instance sweep of the same task), so the timing is the run
 python3 -m warp_ep.cli sweep sweeps/humanoid_reach_small.toml --out /tmp/warmup.zarr --device cuda --quiet >/dev/null 2>&1
-/usr/bin/time -v python3 -m warp_ep.cli sweep sweeps/humanoid_reach_1m.toml --out $store --device cuda --quiet 2> $OUT/time.txt | tail -2
-grep -E "Elapsed|Maximum resident" $OUT/time.txt
+start=$(date +%s.%N)
+python3 -m warp_ep.cli sweep sweeps/humanoid_reach_1m.toml --out $store --device cuda --quiet 2> $OUT/sweep_err.txt | tail -2
+end=$(date +%s.%N)
+echo "sweep wall time: $(python3 -c "print(round($end - $start, 1))") s" | tee $OUT/time.txt
+tail -3 $OUT/sweep_err.txt
 python3 - <<'PY' | tee $OUT/summary.txt
 import numpy as np
 from warp_ep.sweep import open_sweep

@@ -109,7 +109,8 @@ def run_sweep(spec_or_path, out_dir, *, device: str = "cpu", workers: int | None
               scheduler=None, resume: bool = False, progress: bool = True) -> Path:
     """Run (or, with ``resume=True``, continue) a sweep into the store ``out_dir``; returns its
     path. ``scheduler``: a Dask scheduler address, a ``distributed.Client`` or a cluster object;
-    else a local pool of ``workers`` processes (default ``os.cpu_count()``; with one worker, or
+    else a local pool of ``workers`` processes (default ``os.cpu_count()`` on the CPU, 1 on CUDA;
+    with one worker, or
     one shard left, shards run in this process). ``progress``: a tqdm bar on stderr (instances,
     rate, ETA). ``device`` is passed to the task ("cpu", "cuda", "cuda:N"). An existing store is
     never overwritten: without ``resume`` it is refused; with it, the spec, the shard size and
@@ -187,7 +188,9 @@ def _execute(task, jobs, device, writer, workers, scheduler, retries, bar):
         if scheduler is not None:
             _run_dask(task, jobs, device, scheduler, retries, finish)
         else:
-            n_workers = min(workers or os.cpu_count() or 1, len(jobs))
+            # one process per core on the CPU; one per GPU on CUDA (the device is named)
+            default = 1 if device.startswith("cuda") else (os.cpu_count() or 1)
+            n_workers = min(workers or default, len(jobs))
             if n_workers == 1:
                 for job in jobs:
                     finish(job, _call(task, job, device))
