@@ -1,27 +1,16 @@
 """Forward dynamics by the articulated-body algorithm (Featherstone 2008, Table 7.1), O(n).
 
 Solves paper Eq. 7, ``tau = I(q) qdd + C(q, qd) qd + G(q)``, for ``qdd`` without forming I(q).
+Everything is in world coordinates (spatial.py), so no per-body coordinate transforms appear:
 
-The ABA runs in joint frames (kinematics.py): body b's frame rotated so that its joint axis is
-the local z axis. There every body's rigid inertia is a constant of the model, the motion
-subspace is the constant ``S = e_z`` (revolute, angular z) or ``e_z`` in the linear part
-(prismatic), so ``U = I^A S`` is a column of ``I^A`` and ``D`` one of its entries, and the
-articulated inertia is kept as three 3x3 blocks (spatial.py) moved between neighbouring frames
-by 3x3 rotations and a shift, never as a dense 6x6 transform. Writing ``X_b`` for the motion
-transform from the parent's joint frame to b's, and ``X_b^T`` for the force transform back:
-
-pass 1, root to leaves:  v_b = X_b v_p + S qd_b,   c_b = v_b x S qd_b,
-                         I^A_b = I_b,   p^A_b = v_b x* I_b v_b - f_ext_b
-pass 2, leaves to root:  U_b = I^A_b S,   D_b = S . U_b,   u_b = tau_b - S . p^A_b
-                         I^a_b = I^A_b - U_b U_b^T / D_b
-                         I^A_p += X_b^T I^a_b X_b,   p^A_p += X_b^T (p^A_b + I^a_b c_b + U_b u_b / D_b)
-pass 3, root to leaves:  a'_b = X_b a_p + c_b,   qdd_b = (u_b - U_b . a'_b) / D_b,
-                         a_b = a'_b + S qdd_b,  with a_world = (0, -g) (gravity as a base
+pass 1, root to leaves:  v_i = v_p + S_i qd_i,   c_i = v_i x S_i qd_i,
+                         I^A_i = I_i,   p^A_i = v_i x* I_i v_i - f_ext_i
+pass 2, leaves to root:  U_i = I^A_i S_i,   D_i = S_i . U_i,   u_i = tau_i - S_i . p^A_i
+                         I^A_p += I^A_i - U_i U_i^T / D_i
+                         p^A_p += p^A_i + (I^A_i - U_i U_i^T / D_i) c_i + U_i u_i / D_i
+pass 3, root to leaves:  a'_i = a_p + c_i,   qdd_i = (u_i - U_i . a'_i) / D_i,
+                         a_i = a'_i + S_i qdd_i,  with a_world = (0, -g) (gravity as a base
                          acceleration).
-
-Springs and contacts see the world: body velocities are formed in world coordinates at the world
-origin (``s.vel``, from which every point velocity follows), and their forces arrive in ``s.f_ext``
-in the same convention; both are brought into joint frames here.
 """
 
 
@@ -38,20 +27,22 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
 
     @wp.func
     def body_inertia_world(m: ModelArrays, i: int, b: int, s: Scratch):
-        """Dense world-frame spatial inertia of body b at the world origin (energy only)."""
         R = s.rot[i, b]
         inertia_world = R * m.body_inertia[b] * wp.transpose(R)
         return sp.rigid_inertia(m.body_mass[b], kin.world_com(m, i, b, s), inertia_world)
 
     @wp.func
     def body_velocities(m: ModelArrays, i: int, qd: wp.array2d(dtype=scalar), s: Scratch):
-        """World spatial velocity v_b of every body (needs forward kinematics)."""
+        """v_i and c_i for every body (needs forward kinematics)."""
         for b in range(m.n_dof):
             p = m.parent[b]
             v_parent = vec6()
             if p >= 0:
                 v_parent = s.vel[i, p]
-            s.vel[i, b] = v_parent + kin.world_motion(m, i, b, s) * qd[i, b]
+            joint_vel = s.motion[i, b] * qd[i, b]
+            v = v_parent + joint_vel
+            s.vel[i, b] = v
+            s.bias_acc[i, b] = sp.cross_motion(v, joint_vel)
 
     @wp.func
     def clear_forces(m: ModelArrays, i: int, s: Scratch):
@@ -60,95 +51,38 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
             s.tau[i, b] = scalar(0.0)
 
     @wp.func
-    def velocity_product(joint_type: int, v: vec6, rate: scalar):
-        """c = v x S qd in the joint frame, where S qd has one non-zero entry."""
-        if joint_type == 0:  # S qd = (0, 0, qd, 0, 0, 0)
-            return rate * vec6(v[1], -v[0], scalar(0.0), v[4], -v[3], scalar(0.0))
-        # S qd = (0, 0, 0, 0, 0, qd)
-        zero = scalar(0.0)
-        return rate * vec6(zero, zero, zero, v[1], -v[0], zero)
-
-    @wp.func
-    def rigid_bias_force(m: ModelArrays, b: int, v: vec6):
-        """v x* I_b v for body b's rigid inertia, in its joint frame."""
-        w = sp.top(v)
-        com = m.frame_com[b]
-        linear = m.body_mass[b] * (sp.bottom(v) - wp.cross(com, w))
-        angular = m.frame_inertia[b] * w + wp.cross(com, linear)
-        return sp.join(wp.cross(w, angular) + wp.cross(sp.bottom(v), linear),
-                       wp.cross(w, linear))
-
-    @wp.func
-    def articulated_body(m: ModelArrays, i: int, qd: wp.array2d(dtype=scalar),
-                         qdd: wp.array2d(dtype=scalar), s: Scratch):
-        """Passes 1b-3 of the ABA given kinematics, world velocities, f_ext and tau; writes qdd."""
+    def articulated_body(m: ModelArrays, i: int, qdd: wp.array2d(dtype=scalar), s: Scratch):
+        """Passes 1b-3 of the ABA given kinematics, velocities, f_ext and tau; writes qdd."""
         for b in range(m.n_dof):
-            frame = s.frame_rot[i, b]
-            origin = s.pos[i, b]
-            v = sp.motion_into(frame, origin, s.vel[i, b])
-            s.bias_acc[i, b] = velocity_product(m.joint_type[b], v, qd[i, b])
-            A, B, M = sp.rigid_inertia_blocks(m.body_mass[b], m.frame_com[b],
-                                              m.frame_inertia[b])
-            s.art_ang[i, b] = A
-            s.art_cpl[i, b] = B
-            s.art_lin[i, b] = M
-            s.art_force[i, b] = rigid_bias_force(m, b, v) \
-                - sp.force_into(frame, origin, s.f_ext[i, b])
+            inertia = body_inertia_world(m, i, b, s)
+            v = s.vel[i, b]
+            s.art_inertia[i, b] = inertia
+            s.art_force[i, b] = sp.cross_force(v, inertia * v) - s.f_ext[i, b]
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
-            A = s.art_ang[i, b]
-            B = s.art_cpl[i, b]
-            M = s.art_lin[i, b]
-            force = s.art_force[i, b]
-            U_ang = vec3()
-            U_lin = vec3()
-            u = s.tau[i, b]
-            if m.joint_type[b] == 0:  # S = (e_z, 0): U = I^A column 2
-                U_ang = sp.column(A, 2)
-                U_lin = B[2]  # row 2 of B = column 2 of B^T
-                u = u - force[2]
-            else:  # S = (0, e_z): U = I^A column 5
-                U_ang = sp.column(B, 2)
-                U_lin = sp.column(M, 2)
-                u = u - force[5]
-            U = sp.join(U_ang, U_lin)
-            d_inv = scalar(1.0) / U[2]  # D = S . U
-            if m.joint_type[b] != 0:
-                d_inv = scalar(1.0) / U[5]
+            S = s.motion[i, b]
+            U = s.art_inertia[i, b] * S
+            d_inv = scalar(1.0) / wp.dot(S, U)
+            u = s.tau[i, b] - wp.dot(S, s.art_force[i, b])
             s.u_vec[i, b] = U
             s.d_inv[i, b] = d_inv
             s.u_scalar[i, b] = u
             p = m.parent[b]
             if p >= 0:
-                A = A - wp.outer(U_ang, U_ang) * d_inv
-                B = B - wp.outer(U_ang, U_lin) * d_inv
-                M = M - wp.outer(U_lin, U_lin) * d_inv
-                c = s.bias_acc[i, b]
-                c_ang = sp.top(c)
-                c_lin = sp.bottom(c)
-                force = force + sp.join(A * c_ang + B * c_lin,
-                                        wp.transpose(B) * c_ang + M * c_lin) + U * (u * d_inv)
-                rel = s.rel_rot[i, b]
-                offset = s.rel_pos[i, b]
-                A, B, M = sp.inertia_out_of(rel, offset, A, B, M)
-                s.art_ang[i, p] = s.art_ang[i, p] + A
-                s.art_cpl[i, p] = s.art_cpl[i, p] + B
-                s.art_lin[i, p] = s.art_lin[i, p] + M
-                s.art_force[i, p] = s.art_force[i, p] + sp.force_out_of(rel, offset, force)
-        base_acc = sp.join(vec3(), -m.gravity)  # world frame = the roots' parent frame
+                inertia_a = s.art_inertia[i, b] - wp.outer(U, U) * d_inv
+                s.art_inertia[i, p] = s.art_inertia[i, p] + inertia_a
+                s.art_force[i, p] = s.art_force[i, p] + s.art_force[i, b] \
+                    + inertia_a * s.bias_acc[i, b] + U * (u * d_inv)
+        base_acc = sp.join(vec3(), -m.gravity)
         for b in range(m.n_dof):
             p = m.parent[b]
             a_parent = base_acc
             if p >= 0:
                 a_parent = s.acc[i, p]
-            a = sp.motion_into(s.rel_rot[i, b], s.rel_pos[i, b], a_parent) + s.bias_acc[i, b]
+            a = a_parent + s.bias_acc[i, b]
             acc_joint = (s.u_scalar[i, b] - wp.dot(s.u_vec[i, b], a)) * s.d_inv[i, b]
             qdd[i, b] = acc_joint
-            if m.joint_type[b] == 0:
-                a[2] = a[2] + acc_joint
-            else:
-                a[5] = a[5] + acc_joint
-            s.acc[i, b] = a
+            s.acc[i, b] = a + s.motion[i, b] * acc_joint
 
     @wp.func
     def forward_dynamics(m: ModelArrays, i: int, q: wp.array2d(dtype=scalar),
@@ -163,7 +97,7 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
         clear_forces(m, i, s)
         springs.apply_springs(m, i, q, qd, rest, stiffness, damping, spring_mode, s)
         contacts.apply_contacts(m, i, contact, update_contacts, s)
-        articulated_body(m, i, qd, qdd, s)
+        articulated_body(m, i, qdd, s)
 
     @wp.func
     def mechanical_energy(m: ModelArrays, i: int, q: wp.array2d(dtype=scalar),

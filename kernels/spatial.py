@@ -121,62 +121,7 @@ def make_spatial(T: SimpleNamespace) -> SimpleNamespace:
         return c * wp.identity(n=3, dtype=scalar) + s * skew(axis) \
             + (scalar(1.0) - c) * wp.outer(axis, axis)
 
-    # ---- frame changes and 3x3-block articulated inertias (joint-frame dynamics) -------------
-    # A frame is (Q, x): axes Q (columns, in the outer frame's coordinates) and origin x. A
-    # spatial inertia about a frame's origin is held as its blocks [[A, B], [B^T, M]], A and M
-    # symmetric: 27 numbers in three 3x3 matrices instead of a dense 6x6.
-
-    @wp.func
-    def column(M: mat33, k: int):
-        return vec3(M[0, k], M[1, k], M[2, k])
-
-    @wp.func
-    def motion_into(Q: mat33, x: vec3, m: vec6):
-        """A motion vector given in the outer frame at its origin, seen in the frame (Q, x):
-        (Q^T w, Q^T (v + w x x))."""
-        w = top(m)
-        return join(wp.transpose(Q) * w, wp.transpose(Q) * (bottom(m) + wp.cross(w, x)))
-
-    @wp.func
-    def force_into(Q: mat33, x: vec3, f: vec6):
-        """A force vector given in the outer frame at its origin, seen in the frame (Q, x):
-        (Q^T (n - x x f), Q^T f)."""
-        lin = bottom(f)
-        return join(wp.transpose(Q) * (top(f) - wp.cross(x, lin)), wp.transpose(Q) * lin)
-
-    @wp.func
-    def force_out_of(Q: mat33, x: vec3, f: vec6):
-        """The inverse of force_into: a force given in the frame (Q, x), seen in the outer frame:
-        (Q n + x x Q f, Q f)."""
-        lin = Q * bottom(f)
-        return join(Q * top(f) + wp.cross(x, lin), lin)
-
-    @wp.func
-    def inertia_out_of(Q: mat33, x: vec3, A: mat33, B: mat33, M: mat33):
-        """A spatial inertia [[A, B], [B^T, M]] about the origin of frame (Q, x), in that frame,
-        seen in the outer frame at its origin: rotate each block (Q . Q^T), then shift the
-        reference point by -x: with X = [[1, 0], [-[x]x, 1]], X^T I X gives
-        M' = M, B' = B + [x]x M, A' = A + [x]x B^T - B' [x]x (symmetric)."""
-        Qt = wp.transpose(Q)
-        A1 = Q * A * Qt
-        B1 = Q * B * Qt
-        M1 = Q * M * Qt
-        xx = skew(x)
-        B2 = B1 + xx * M1
-        return A1 + xx * wp.transpose(B1) - B2 * xx, B2, M1
-
-    @wp.func
-    def rigid_inertia_blocks(mass: scalar, com: vec3, inertia_com: mat33):
-        """Blocks of the spatial inertia about the frame origin of a body with COM ``com`` and
-        rotational inertia ``inertia_com`` about the COM (both in that frame):
-        A = Ic - m [c]x [c]x, B = m [c]x, M = m 1."""
-        cx = skew(com)
-        return inertia_com - mass * (cx * cx), mass * cx, mass * wp.identity(n=3, dtype=scalar)
-
-    return SimpleNamespace(top=top, bottom=bottom, join=join, skew=skew, column=column,
-                           motion_into=motion_into, force_into=force_into,
-                           force_out_of=force_out_of, inertia_out_of=inertia_out_of,
-                           rigid_inertia_blocks=rigid_inertia_blocks,
+    return SimpleNamespace(top=top, bottom=bottom, join=join, skew=skew,
                            cross_motion=cross_motion, cross_force=cross_force,
                            force_at=force_at, point_velocity=point_velocity, dot6=dot6,
                            blocks=blocks, rigid_inertia=rigid_inertia, axis_angle=axis_angle)

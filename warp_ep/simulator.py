@@ -163,12 +163,6 @@ def upload_model(model: Model, device: str, precision: str):
     arrays.contact_body = to_device(model.contact_body, wp.int32, device)
     arrays.contact_point = to_device(model.contact_point, T.vec3, device)
     arrays.contact_radius = to_device(model.contact_radius, T.scalar, device)
-    frames = joint_frames(model)
-    arrays.joint_frame_axes = to_device(frames["axes"], T.mat33, device)
-    arrays.frame_offset_rot = to_device(frames["offset_rot"], T.mat33, device)
-    arrays.frame_offset_pos = to_device(frames["offset_pos"], T.vec3, device)
-    arrays.frame_com = to_device(frames["com"], T.vec3, device)
-    arrays.frame_inertia = to_device(frames["inertia"], T.mat33, device)
     arrays.ee_body = int(model.end_effector_body)
     arrays.ee_point = T.vec3(*model.end_effector_point)
     arrays.gravity = T.vec3(*model.gravity)
@@ -177,37 +171,6 @@ def upload_model(model: Model, device: str, precision: str):
 
 
 _MODEL_CACHE: dict = {}
-
-
-def axis_to_z_frame(axis) -> np.ndarray:
-    """A rotation A (columns: the joint frame's axes in the body frame) with A e_z = ``axis``:
-    the identity for +z, a turn by pi about x for -z, else the shortest rotation from e_z."""
-    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    z = np.array([0.0, 0.0, 1.0])
-    cos = float(k @ z)
-    if cos > 1.0 - 1e-12:
-        return np.eye(3)
-    if cos < -1.0 + 1e-12:
-        return np.diag([1.0, -1.0, -1.0])
-    w = np.cross(z, k)  # sin(angle) times the unit rotation axis
-    wx = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    return np.eye(3) + wx + wx @ wx / (1.0 + cos)  # Rodrigues with sin^2 / (1 + cos)
-
-
-def joint_frames(model: Model) -> dict:
-    """The constants of the kernels' joint frames (kernels/kinematics.py), in float64: per body
-    the axes A_b, the parent-relative offset C_b = A_p^T joint_rot_b A_b and
-    r_b = A_p^T joint_pos_b (A_p = 1 for the world), and the COM and rotational inertia
-    re-expressed in the joint frame."""
-    axes = np.array([axis_to_z_frame(a) for a in model.joint_axis])
-    parent_axes = np.array([np.eye(3) if p < 0 else axes[p] for p in model.parent])
-    parent_t = np.transpose(parent_axes, (0, 2, 1))
-    axes_t = np.transpose(axes, (0, 2, 1))
-    return {"axes": axes,
-            "offset_rot": parent_t @ model.joint_rot @ axes,
-            "offset_pos": np.einsum("bij,bj->bi", parent_t, model.joint_pos),
-            "com": np.einsum("bij,bj->bi", axes_t, model.body_com),
-            "inertia": axes_t @ model.body_inertia @ axes}
 
 
 def make_scratch(precision: str, rows: int, n_dof: int, device: str):
@@ -219,21 +182,17 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
     shape = (rows, n_dof)
     s.rot = instance_zeros(shape, T.mat33, device)
     s.pos = instance_zeros(shape, T.vec3, device)
+    s.motion = instance_zeros(shape, T.vec6, device)
     s.vel = instance_zeros(shape, T.vec6, device)
-    s.f_ext = instance_zeros(shape, T.vec6, device)
-    s.tau = instance_zeros(shape, T.scalar, device)
-    s.frame_rot = instance_zeros(shape, T.mat33, device)
-    s.rel_rot = instance_zeros(shape, T.mat33, device)
-    s.rel_pos = instance_zeros(shape, T.vec3, device)
     s.bias_acc = instance_zeros(shape, T.vec6, device)
-    s.art_ang = instance_zeros(shape, T.mat33, device)
-    s.art_cpl = instance_zeros(shape, T.mat33, device)
-    s.art_lin = instance_zeros(shape, T.mat33, device)
+    s.art_inertia = instance_zeros(shape, T.mat66, device)
     s.art_force = instance_zeros(shape, T.vec6, device)
     s.u_vec = instance_zeros(shape, T.vec6, device)
     s.d_inv = instance_zeros(shape, T.scalar, device)
     s.u_scalar = instance_zeros(shape, T.scalar, device)
     s.acc = instance_zeros(shape, T.vec6, device)
+    s.f_ext = instance_zeros(shape, T.vec6, device)
+    s.tau = instance_zeros(shape, T.scalar, device)
     return s
 
 
