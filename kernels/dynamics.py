@@ -61,17 +61,19 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
             S = s.motion[i, b]
-            U = s.art_inertia[i, b] * S
+            inertia = s.art_inertia[i, b]  # final: every child has been folded in
+            force = s.art_force[i, b]
+            U = inertia * S
             d_inv = scalar(1.0) / wp.dot(S, U)
-            u = s.tau[i, b] - wp.dot(S, s.art_force[i, b])
+            u = s.tau[i, b] - wp.dot(S, force)
             s.u_vec[i, b] = U
             s.d_inv[i, b] = d_inv
             s.u_scalar[i, b] = u
             p = m.parent[b]
             if p >= 0:
-                inertia_a = s.art_inertia[i, b] - wp.outer(U, U) * d_inv
+                inertia_a = inertia - wp.outer(U * d_inv, U)
                 s.art_inertia[i, p] = s.art_inertia[i, p] + inertia_a
-                s.art_force[i, p] = s.art_force[i, p] + s.art_force[i, b] \
+                s.art_force[i, p] = s.art_force[i, p] + force \
                     + inertia_a * s.bias_acc[i, b] + U * (u * d_inv)
         base_acc = sp.join(vec3(), -m.gravity)
         for b in range(m.n_dof):
