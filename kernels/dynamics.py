@@ -3,9 +3,10 @@
 Solves paper Eq. 7, ``tau = I(q) qdd + C(q, qd) qd + G(q)``, for ``qdd`` without forming I(q).
 Everything is in world coordinates (spatial.py), so no per-body coordinate transforms appear:
 
-pass 1, root to leaves:  v_i = v_p + S_i qd_i,   c_i = v_i x S_i qd_i,
-                         I^A_i = I_i,   p^A_i = v_i x* I_i v_i - f_ext_i
-pass 2, leaves to root:  U_i = I^A_i S_i,   D_i = S_i . U_i,   u_i = tau_i - S_i . p^A_i
+pass 1, root to leaves:  v_i = v_p + S_i qd_i,   c_i = v_i x S_i qd_i
+pass 2, leaves to root:  I^A_i = I_i + (children's terms),
+                         p^A_i = v_i x* I_i v_i - f_ext_i + (children's terms),
+                         U_i = I^A_i S_i,   D_i = S_i . U_i,   u_i = tau_i - S_i . p^A_i
                          I^A_p += I^A_i - U_i U_i^T / D_i
                          p^A_p += p^A_i + (I^A_i - U_i U_i^T / D_i) c_i + U_i u_i / D_i
 pass 3, root to leaves:  a'_i = a_p + c_i,   qdd_i = (u_i - U_i . a'_i) / D_i,
@@ -52,17 +53,23 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
 
     @wp.func
     def articulated_body(m: ModelArrays, i: int, qdd: wp.array2d(dtype=scalar), s: Scratch):
-        """Passes 1b-3 of the ABA given kinematics, velocities, f_ext and tau; writes qdd."""
-        for b in range(m.n_dof):
-            inertia = body_inertia_world(m, i, b, s)
-            v = s.vel[i, b]
-            s.art_inertia[i, b] = inertia
-            s.art_force[i, b] = sp.cross_force(v, inertia * v) - s.f_ext[i, b]
+        """Passes 1b-3 of the ABA given kinematics, velocities, f_ext and tau; writes qdd.
+
+        Pass 1b is folded into pass 2: body b's own I_b and p_b are formed when b is reached
+        and added to what its children passed up, so I^A_b is never written just to be read
+        back. The first child to reach a parent (the highest-numbered one) writes the parent's
+        sums instead of adding to them, so they need no clearing, and a body without children
+        reads none. That cuts the articulated-inertia traffic (36 numbers per access) roughly in
+        half, which is what a memory-bound GPU launch pays for."""
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
+            inertia = body_inertia_world(m, i, b, s)
+            v = s.vel[i, b]
+            force = sp.cross_force(v, inertia * v) - s.f_ext[i, b]
+            if m.has_children[b] != 0:
+                inertia = inertia + s.art_inertia[i, b]
+                force = force + s.art_force[i, b]
             S = s.motion[i, b]
-            inertia = s.art_inertia[i, b]  # final: every child has been folded in
-            force = s.art_force[i, b]
             U = inertia * S
             d_inv = scalar(1.0) / wp.dot(S, U)
             u = s.tau[i, b] - wp.dot(S, force)
@@ -72,9 +79,13 @@ def make_dynamics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
             p = m.parent[b]
             if p >= 0:
                 inertia_a = inertia - wp.outer(U * d_inv, U)
-                s.art_inertia[i, p] = s.art_inertia[i, p] + inertia_a
-                s.art_force[i, p] = s.art_force[i, p] + force \
-                    + inertia_a * s.bias_acc[i, b] + U * (u * d_inv)
+                force_a = force + inertia_a * s.bias_acc[i, b] + U * (u * d_inv)
+                if m.first_child[b] != 0:
+                    s.art_inertia[i, p] = inertia_a
+                    s.art_force[i, p] = force_a
+                else:
+                    s.art_inertia[i, p] = s.art_inertia[i, p] + inertia_a
+                    s.art_force[i, p] = s.art_force[i, p] + force_a
         base_acc = sp.join(vec3(), -m.gravity)
         for b in range(m.n_dof):
             p = m.parent[b]

@@ -27,6 +27,8 @@ def make_structs(T: SimpleNamespace) -> SimpleNamespace:
         body_mass: wp.array(dtype=scalar)
         body_com: wp.array(dtype=vec3)
         body_inertia: wp.array(dtype=mat33)
+        has_children: wp.array(dtype=wp.int32)  # 1 if some body has this one as parent
+        first_child: wp.array(dtype=wp.int32)  # 1 for the highest-numbered child of a parent
         spring_body_a: wp.array(dtype=wp.int32)
         spring_point_a: wp.array(dtype=vec3)
         spring_body_b: wp.array(dtype=wp.int32)

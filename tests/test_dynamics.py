@@ -56,3 +56,15 @@ def test_joint_springs_are_linear_torques():
     tau = -K * (q[0] - rest[0]) - B * qd[0]
     expected = np.linalg.solve(mass_matrix(model, q[0]), tau - coriolis(model, q[0], qd[0]))
     np.testing.assert_allclose(qdd[0], expected, atol=1e-8)
+
+
+def test_child_flags_drive_the_fused_pass():
+    """The ABA's leaves-to-root pass lets a parent's first-reached (highest-numbered) child write
+    its sums, so the flags must name exactly one such child per parent."""
+    from warp_ep.simulator import child_flags
+
+    has_children, first_child = child_flags([-1, 0, 1, 1, 0, 4, -1])
+    assert has_children.tolist() == [1, 1, 0, 0, 1, 0, 0]
+    assert first_child.tolist() == [0, 0, 0, 1, 1, 1, 0]
+    with pytest.raises(ValueError):
+        child_flags([-1, 2, 0])

@@ -154,6 +154,9 @@ def upload_model(model: Model, device: str, precision: str):
     arrays.body_mass = to_device(model.body_mass, T.scalar, device)
     arrays.body_com = to_device(model.body_com, T.vec3, device)
     arrays.body_inertia = to_device(model.body_inertia, T.mat33, device)
+    has_children, first_child = child_flags(model.parent)
+    arrays.has_children = to_device(has_children, wp.int32, device)
+    arrays.first_child = to_device(first_child, wp.int32, device)
     arrays.spring_body_a = to_device(model.spring_body_a, wp.int32, device)
     arrays.spring_point_a = to_device(model.spring_point_a, T.vec3, device)
     arrays.spring_body_b = to_device(model.spring_body_b, wp.int32, device)
@@ -171,6 +174,25 @@ def upload_model(model: Model, device: str, precision: str):
 
 
 _MODEL_CACHE: dict = {}
+
+
+def child_flags(parent) -> tuple[np.ndarray, np.ndarray]:
+    """Per body: whether any body has it as parent, and whether it is its parent's
+    highest-numbered child (the first the ABA's leaves-to-root pass reaches, kernels/dynamics.py).
+    Bodies are numbered parents first (parent[b] < b)."""
+    parent = np.asarray(parent, dtype=np.int64)
+    n = len(parent)
+    if np.any(parent >= np.arange(n)):
+        raise ValueError("bodies must be numbered parents first (parent[b] < b)")
+    has_children = np.zeros(n, dtype=np.int32)
+    first_child = np.zeros(n, dtype=np.int32)
+    last = {}
+    for b, p in enumerate(parent):
+        if p >= 0:
+            has_children[p] = 1
+            last[p] = b
+    first_child[list(last.values())] = 1
+    return has_children, first_child
 
 
 def make_scratch(precision: str, rows: int, n_dof: int, device: str):

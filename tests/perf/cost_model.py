@@ -1,0 +1,66 @@
+"""Analytic flop and byte count of one Euler step per instance, per model, and the resulting
+ceilings (docs/performance.md, "Flops, bytes and ceilings").
+
+    python tests/perf/cost_model.py
+
+How it counts. Flops: every scalar add, subtract, multiply and divide is one flop (an FMA is two);
+sqrt, sin and cos are listed apart. Small-matrix products are counted dense, as written in the
+kernels (3x3 @ 3x3 = 45, 3x3 @ 3 = 15, 6x6 @ 6 = 66, cross = 9, dot3 = 5, dot6 = 11). Bytes: every
+scalar element of a per-instance global array (state, scratch, parameters) read or written is
+counted each time the source accesses it, at 4 bytes (float32), with no credit for caches: on a
+GPU with instance scratch in global memory this is the DRAM-or-L2 traffic; on the CPU the
+12 KB of one humanoid's scratch stays in L1, so bytes do not limit it there. Shared model data
+is not counted (it is read-only and cache resident). The per-stage constants below are read off
+kernels/kinematics.py, springs.py, contacts.py, dynamics.py and step.py (revolute joints, muscle
+springs on two moving bodies, every contact sphere in contact: the upper bound).
+"""
+
+import json
+
+from warp_ep.models import get_model
+
+# flops per body
+FLOPS_BODY = {"kinematics": 187, "velocities": 54, "pass1b+2": 312 + 295, "pass3": 31}
+# flops per muscle spring (+1 sqrt), per contact sphere in contact (+2 sqrt), per dof of step logic
+FLOPS_SPRING, FLOPS_SPHERE, FLOPS_DOF = 117, 120, 10
+# elements per body: kinematics 48, velocities 25, clear 7, pass 3: 34; pass 2 reads 53 and
+# writes 8 besides the articulated inertia and bias force (36 + 6 = 42 per access)
+ELEMS_BODY_FIXED = 48 + 25 + 7 + 53 + 8 + 34
+ART = 42
+ELEMS_SPRING, ELEMS_SPHERE, ELEMS_DOF = 71, 30, 15
+
+
+def count(model) -> dict:
+    parent = list(model.parent)
+    n = len(parent)
+    children = {p: [b for b in range(n) if parent[b] == p] for p in range(n)}
+    # world-frame ABA with a separate pass 1b (before commit "fuse pass 1b"): I^A_b written in
+    # 1b, read in 2, and every child read-modify-writes its parent's sums
+    unfused = sum(ART + ART + (2 * ART if parent[b] >= 0 else 0) for b in range(n))
+    # fused: a body reads its sums only if it has children; a parent's first-reached child
+    # writes them, the others read-modify-write
+    fused = sum((ART if children[b] else 0) for b in range(n)) + sum(
+        (ART if b == max(children[parent[b]]) else 2 * ART) for b in range(n) if parent[b] >= 0)
+    S, C = model.n_springs, model.n_contacts if model.meta.get("base") == "planar" else 0
+    flops = n * sum(FLOPS_BODY.values()) + S * FLOPS_SPRING + C * FLOPS_SPHERE + n * FLOPS_DOF
+    other = n * ELEMS_BODY_FIXED + S * ELEMS_SPRING + C * ELEMS_SPHERE + n * ELEMS_DOF
+    return {"model": model.name, "bodies": n, "springs": S, "contact_spheres": C,
+            "flops": flops, "sincos": n, "bytes_unfused": 4 * (other + unfused),
+            "bytes_fused": 4 * (other + fused)}
+
+
+# machine figures used for the ceilings (see docs/performance.md for where they come from)
+CPU_SCALAR_FLOPS = 2.6e9 * 4  # this VM's core: 2.6 GHz x 2 FMA pipes x 2 flops, one lane
+CPU_SIMD_LANES = 16  # AVX-512, float32
+H100_DRAM = 3.35e12  # bytes/s, H100 SXM HBM3
+H100_FP32 = 67e12  # flops/s, non-tensor
+
+if __name__ == "__main__":
+    for name in ("arm3", "humanoid", "humanoid-walk"):
+        c = count(get_model(name))
+        c["cpu_scalar_ceiling_M"] = CPU_SCALAR_FLOPS / c["flops"] / 1e6
+        c["cpu_simd_ceiling_M"] = c["cpu_scalar_ceiling_M"] * CPU_SIMD_LANES
+        c["h100_dram_ceiling_M"] = H100_DRAM / c["bytes_fused"] / 1e6
+        c["h100_flop_ceiling_M"] = H100_FP32 / c["flops"] / 1e6
+        print(json.dumps({k: (round(v, 2) if isinstance(v, float) else v)
+                          for k, v in c.items()}))
