@@ -76,3 +76,24 @@ def test_cuda_divergence_is_isolated():
     assert mixed.status[5] == 2
     others = np.arange(64) != 5
     assert np.array_equal(mixed.q[others], clean.q[others])
+
+
+
+def test_cuda_layouts_are_bit_identical():
+    """CUDA uses the body-major layout by default; instance-major must give the same numbers
+    (the same kernels, only the strides differ)."""
+    from warp_ep import simulator as sim
+    from warp_ep.batch import Ground, simulate
+    from warp_ep.bench import bench_batch
+    from warp_ep.models import get_model
+
+    batch = bench_batch(get_model("humanoid-walk"), 512, seed=1)
+    runs = {}
+    for layout in sim.LAYOUTS:
+        with sim.forced_layout(layout):
+            runs[layout] = simulate(batch, duration=0.3, record_every=30, device="cuda",
+                                    ground=Ground())
+    a, b = runs["instance-major"], runs["body-major"]
+    assert np.isfinite(a.q).all() and np.nanmax(a.contact_force) > 0
+    for name in ("q", "qd", "energy", "contact_force", "status"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), name)

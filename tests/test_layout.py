@@ -74,3 +74,20 @@ def test_body_major_forward_dynamics_is_bit_identical():
     plain, strided = run_both(lambda: forward_dynamics(model, q, qd, rest, 1e3, 50.0))
     assert np.abs(plain).max() > 0
     np.testing.assert_array_equal(strided, plain)
+
+
+def test_gpu_layout_benchmark_runs_on_cpu(capsys):
+    """tests/gpu/bench_layout.py, as a smoke test on the CPU: one JSON line per layout."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).parent / "gpu" / "bench_layout.py"
+    spec = importlib.util.spec_from_file_location("bench_layout", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--device", "cpu", "--model", "arm3", "--batch", "64", "--steps", "20",
+                 "--repeats", "1"])
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [line["layout"] for line in lines] == list(sim.LAYOUTS)
+    assert all(line["instance_steps_per_s"] > 0 and line["batch"] == 64 for line in lines)
