@@ -10,7 +10,7 @@ scalar element of a per-instance global array (state, scratch, parameters) read 
 counted each time the source accesses it, at 4 bytes (float32), with no credit for caches: on a
 GPU with instance scratch in global memory this is the DRAM-or-L2 traffic; on the CPU the
 12 KB of one humanoid's scratch stays in L1, so bytes do not limit it there. Shared model data
-is not counted (it is read-only and cache resident). The per-stage constants below are read off
+(the same for every instance, read-only, cache resident) is not counted. The per-stage constants below are read off
 kernels/kinematics.py, springs.py, contacts.py, dynamics.py and step.py (revolute joints, muscle
 springs on two moving bodies, every contact sphere in contact: the upper bound).
 """
@@ -23,11 +23,19 @@ from warp_ep.models import get_model
 FLOPS_BODY = {"kinematics": 187, "velocities": 54, "pass1b+2": 312 + 295, "pass3": 31}
 # flops per muscle spring (+1 sqrt), per contact sphere in contact (+2 sqrt), per dof of step logic
 FLOPS_SPRING, FLOPS_SPHERE, FLOPS_DOF = 117, 120, 10
-# elements per body: kinematics 48, velocities 25, clear 7, pass 3: 34; pass 2 reads 53 and
-# writes 8 besides the articulated inertia and bias force (36 + 6 = 42 per access)
-ELEMS_BODY_FIXED = 48 + 25 + 7 + 53 + 8 + 34
+# per-instance elements per body: kinematics 31 (parent R, x; q; writes R, x, S), velocities 25
+# (v_p, S, qd; writes v, c), clearing f_ext and tau 7, pass 3 33 (a_p, c, u, U, 1/D, S; writes
+# qdd, a); pass 2 reads R, x, v, f_ext, S, tau, c (37) and writes U, 1/D, u (8), besides the
+# articulated inertia and bias force (36 + 6 = 42 numbers per access), counted in count()
+ELEMS_BODY_FIXED = 31 + 25 + 7 + 37 + 8 + 33
 ART = 42
-ELEMS_SPRING, ELEMS_SPHERE, ELEMS_DOF = 71, 30, 15
+# per muscle spring: K, B, rest; R, x and v of both bodies; f_ext of both read and written;
+# the rest-length ramp (ramp_from, EP rest length, rest written)
+ELEMS_SPRING = 3 + 2 * (9 + 3 + 6) + 2 * 12 + 3
+# per sphere: R, x, v of its body, anchor read and written, anchored, normal force, f_ext r/w
+ELEMS_SPHERE = 9 + 3 + 6 + 6 + 2 + 1 + 12
+# per dof of step logic: Euler (qd, qdd, q read; qd, q written), divergence (q, qd), EP switch
+ELEMS_DOF = 5 + 2 + 2
 
 
 def count(model) -> dict:
