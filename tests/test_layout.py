@@ -91,3 +91,18 @@ def test_gpu_layout_benchmark_runs_on_cpu(capsys):
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [line["layout"] for line in lines] == list(sim.LAYOUTS)
     assert all(line["instance_steps_per_s"] > 0 and line["batch"] == 64 for line in lines)
+
+
+def test_body_major_planning_is_bit_identical():
+    from warp_ep import plan
+
+    model = get_model("humanoid")
+    targets = np.array([[0.35, -0.3, 0.9], [0.3, -0.1, 1.1], [0.45, -0.25, 1.0]])
+
+    def run():
+        return plan.minimum_energy_posture(model, targets, precision="float32")
+
+    plain, strided = run_both(run)
+    assert plain.reachable.any()
+    for name in ("q", "residual", "potential", "path"):
+        np.testing.assert_array_equal(getattr(strided, name), getattr(plain, name), name)

@@ -73,18 +73,18 @@ def _plan_buffers(model: Model, N: int, iters: int, q: np.ndarray, targets: np.n
     sim.check_device(device)
     wp, K = sim.warp(), sim.kernels(precision)
     T, n = K.types, model.n_dof
-    w = K.planning.PlanWork()
-    w.q_trial = wp.zeros((N, n), dtype=T.scalar, device=device)
-    w.grad = wp.zeros((N, n), dtype=T.scalar, device=device)
-    w.step = wp.zeros((N, n), dtype=T.scalar, device=device)
-    w.jac = wp.zeros((N, 3, n), dtype=T.scalar, device=device)
-    w.hess = wp.zeros((N, n, n), dtype=T.scalar, device=device)
+    w = K.planning.PlanWork()  # per-instance arrays in the device's layout (simulator.py)
+    w.q_trial = sim.instance_zeros((N, n), T.scalar, device)
+    w.grad = sim.instance_zeros((N, n), T.scalar, device)
+    w.step = sim.instance_zeros((N, n), T.scalar, device)
+    w.jac = sim.instance_zeros((N, 3, n), T.scalar, device)
+    w.hess = sim.instance_zeros((N, n, n), T.scalar, device)
     return dict(
         m=sim.upload_model(model, device, precision),
         s=sim.make_scratch(precision, N, n, device), w=w,
-        q=sim.to_device(q, T.scalar, device),
+        q=sim.instance_array(q, T.scalar, device),
         target=sim.to_device(targets, T.vec3, device),
-        path=wp.zeros((N, iters + 1, n), dtype=T.scalar, device=device),
+        path=sim.instance_zeros((N, iters + 1, n), T.scalar, device),
         residual=wp.zeros(N, dtype=T.scalar, device=device),
         scalar=T.scalar,
     )
@@ -106,11 +106,11 @@ def torres_zipser(model: Model, targets, q_start=None, *, beta: float = 0.02,
     sim.launch(K.planning.torres_zipser, N,
                [buf["m"], buf["target"], buf["scalar"](beta), buf["scalar"](tol), buf["s"],
                 buf["w"], buf["q"], buf["path"], n_iters, buf["residual"]], device)
-    q = buf["q"].numpy()
+    q = sim.to_numpy(buf["q"])
     residual = buf["residual"].numpy().astype(float)
     return PlanResult(q=q, residual=residual, reachable=residual <= reach_tol,
                       potential=kinematics.potential_energy(model, q),
-                      path=buf["path"].numpy(), targets=world)
+                      path=sim.to_numpy(buf["path"]), targets=world)
 
 
 def minimum_energy_posture(model: Model, targets, q_start=None, *, rho: float = 1e4,
@@ -140,9 +140,9 @@ def minimum_energy_posture(model: Model, targets, q_start=None, *, rho: float = 
                 int(inner_iters), buf["s"], buf["w"], buf["q"], buf["path"], buf["residual"],
                 energy], device)
     residual = buf["residual"].numpy().astype(float)
-    return PlanResult(q=buf["q"].numpy(), residual=residual, reachable=residual <= reach_tol,
-                      potential=energy.numpy().astype(float), path=buf["path"].numpy(),
-                      targets=world)
+    return PlanResult(q=sim.to_numpy(buf["q"]), residual=residual,
+                      reachable=residual <= reach_tol, potential=energy.numpy().astype(float),
+                      path=sim.to_numpy(buf["path"]), targets=world)
 
 
 # ---- obstacles and via points ---------------------------------------------------------------
