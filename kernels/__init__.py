@@ -5,7 +5,8 @@ source serves both precisions: every module is a factory taking the scalar type,
 :func:`get_kernels` assembles and caches one namespace per precision.
 
 Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
-(Eq. 4-6), ``contacts`` (ground), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
+(Eq. 4-6), ``contacts`` (ground), ``free_body`` (the grasped cylinder,
+Newton-Euler), ``object_contacts`` (hand-cylinder, cylinder-table), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
 (EP schedule and ramp, Eq. 8, integrators, recorder), ``planning`` (Eq. 1-3).
 """
 
@@ -17,6 +18,8 @@ import warp as wp
 
 from .contacts import make_contacts
 from .dynamics import make_dynamics
+from .free_body import make_free_body
+from .object_contacts import make_object_contacts
 from .kinematics import make_kinematics
 from .planning import make_planning
 from .spatial import make_spatial, make_types
@@ -38,13 +41,16 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     structs = make_structs(types)
     kin = make_kinematics(types, spatial, structs)
     springs = make_springs(types, spatial, structs, kin)
-    contacts = make_contacts(types, spatial, structs, kin)
+    free_body = make_free_body(types, spatial)
+    object_contacts = make_object_contacts(types, spatial, structs, kin, free_body)
+    contacts = make_contacts(types, spatial, structs, kin, object_contacts)
     dyn = make_dynamics(types, spatial, structs, kin, springs, contacts)
     statics = make_statics(types, spatial, structs, kin, springs)
-    step = make_step(types, spatial, structs, kin, dyn, contacts)
+    step = make_step(types, spatial, structs, kin, dyn, contacts, free_body, object_contacts)
     planning = make_planning(types, spatial, structs, kin, statics)
     return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
                            kinematics=kin, springs=springs, contacts=contacts, dynamics=dyn,
+                           free_body=free_body, object_contacts=object_contacts,
                            statics=statics,
                            step=step, planning=planning)
 

@@ -1,4 +1,5 @@
-"""Penalty contact of body-fixed spheres with the ground plane, with stiction.
+"""Penalty contact of body-fixed spheres with the ground plane, with stiction (and, through
+``Contact.obj``, of the hand with the free cylinder: kernels/object_contacts.py).
 
 Each contact sphere (centre ``c`` on its body, radius ``r``) against the plane ``n . x = d``:
 penetration ``delta = r - (n . c - d)``, rate ``ddelta = -n . v``, contact point ``p = c - r n``.
@@ -20,9 +21,10 @@ from types import SimpleNamespace
 import warp as wp
 
 
-def make_contacts(T: SimpleNamespace, sp, st, kin):
+def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
     scalar, vec3 = T.scalar, T.vec3
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
+    ObjectContact = objc.ObjectContact
 
     @wp.struct
     class Contact:
@@ -38,6 +40,7 @@ def make_contacts(T: SimpleNamespace, sp, st, kin):
         anchor: wp.array2d(dtype=vec3)  # [instance, sphere] anchored contact point
         anchored: wp.array2d(dtype=wp.int32)  # 1 while the sphere touches the ground
         normal_force: wp.array2d(dtype=scalar)  # [instance, sphere] last f_n, N
+        obj: ObjectContact  # the free cylinder and its contacts (kernels/object_contacts.py)
 
     @wp.func
     def sphere_force(m: ModelArrays, i: int, k: int, c: Contact, update: int, s: Scratch):
@@ -81,7 +84,9 @@ def make_contacts(T: SimpleNamespace, sp, st, kin):
 
     @wp.func
     def apply_contacts(m: ModelArrays, i: int, c: Contact, update: int, s: Scratch):
-        """Add every contact sphere's ground force to s.f_ext (needs kinematics, velocities)."""
+        """Add every contact sphere's ground force and every hand shape's cylinder force to
+        s.f_ext (needs kinematics, velocities)."""
+        objc.apply_hand_object(m, i, c.obj, update, s)
         if c.enabled != 0:
             for k in range(m.n_contacts):
                 normal_force, force, point = sphere_force(m, i, k, c, update, s)

@@ -1,7 +1,9 @@
 """The simulation kernel: one thread per instance advances it many time steps per launch.
 
 Per step: set the springs' rest lengths from the EP schedule (paper Eq. 8 ramp), compute
-``qdd`` by the ABA, integrate (semi-implicit Euler or RK4), check for divergence, switch to the
+``qdd`` by the ABA, integrate (semi-implicit Euler or RK4), advance the free cylinder if there
+is one (semi-implicit Newton-Euler, kernels/free_body.py, with the hand's forces of the step's
+first evaluation and the table's), check for divergence, switch to the
 next EP once ``||q - q_EP|| < tol`` (paper §III-A), and record every ``every``-th step.
 
 Rest-length ramp (Eq. 8): during the ``r``-th step (r = 0, 1, ...) after EP ``e`` was set,
@@ -28,10 +30,11 @@ SEMI_IMPLICIT_EULER = 0
 RK4 = 1
 
 
-def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
+def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
     scalar = T.scalar
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     Contact = contacts.Contact
+    FreeBody = fb.FreeBody
 
     @wp.struct
     class Params:
@@ -69,6 +72,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         status: wp.array(dtype=wp.int32)
         push_left: wp.array(dtype=wp.int32)  # steps left of the push in force
         push_fired: wp.array(dtype=wp.int32)  # 1 once the current EP's push has fired
+        body: FreeBody  # the free cylinder (enabled = 0: none); Params.contact.obj.body aliases it
 
     @wp.struct
     class Recorder:
@@ -79,6 +83,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         hand: wp.array3d(dtype=scalar)  # [instance, frame, xyz]
         energy: wp.array2d(dtype=scalar)  # [instance, frame]
         contact_force: wp.array3d(dtype=scalar)  # [instance, frame, sphere] normal force, N
+        object_pose: wp.array3d(dtype=scalar)  # [instance, frame, 7] cylinder x, y, z, quat xyzw
+        object_velocity: wp.array3d(dtype=scalar)  # [instance, frame, 6] its v, omega (world)
+        object_force: wp.array3d(dtype=scalar)  # [instance, frame, hand shape] f_n on it, N
+        table_force: wp.array2d(dtype=scalar)  # [instance, frame] table normal force, N
 
     @wp.struct
     class Work:
@@ -182,6 +190,13 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         return bad
 
     @wp.func
+    def object_finite(p: Params, i: int):
+        ok = bool(True)
+        if p.contact.obj.enabled != 0:
+            ok = fb.is_finite(p.contact.obj.body, i)
+        return ok
+
+    @wp.func
     def maybe_switch_ep(m: ModelArrays, p: Params, x: State, i: int):
         """Set the next EP once the posture is within switch_tol of the current one (paper
         §III-A), or, for EPs with a hold time, once that many steps have passed (gait phases);
@@ -231,6 +246,22 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         if p.contact.enabled != 0:
             for k in range(m.n_contacts):
                 r.contact_force[i, frame, k] = p.contact.normal_force[i, k]
+        obj = p.contact.obj
+        if obj.enabled != 0:
+            pos = obj.body.pos[i]
+            rot = obj.body.rot[i]
+            for c in range(3):
+                r.object_pose[i, frame, c] = pos[c]
+            for c in range(4):
+                r.object_pose[i, frame, 3 + c] = rot[c]
+            vel = obj.body.vel[i]
+            omega = obj.body.omega[i]
+            for c in range(3):
+                r.object_velocity[i, frame, c] = vel[c]
+                r.object_velocity[i, frame, 3 + c] = omega[c]
+            for k in range(obj.n_shapes):
+                r.object_force[i, frame, k] = obj.normal_force[i, k]
+            r.table_force[i, frame] = obj.table_force[i]
 
     @T.kernel("step")
     def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):
@@ -250,9 +281,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
                 rk4_step(m, p, x, w, s, i)
             else:
                 euler_step(m, p, x, w, s, i)
+            objc.step_object(p.contact.obj, i, m.gravity, p.dt)
             x.step[i] = x.step[i] + 1
             x.ramp_step[i] = x.ramp_step[i] + 1
-            if is_diverged(m, p, x, i):
+            if is_diverged(m, p, x, i) or not object_finite(p, i):
                 x.status[i] = DIVERGED
                 return
             if has_fallen(p, s, i):

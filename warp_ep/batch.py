@@ -223,10 +223,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              workers: int = 1, max_speed: float = 1e3, settle_speed: float = 1e-2,
              progress: bool = False, launch_steps: int | None = None,
              ground: Ground | None = None, fall_body: str | None = None,
-             fall_height: float = 0.0) -> Trajectory:
+             fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
+             hand_contact=None) -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
     ``ground`` switches on contact of the model's contact spheres with a ground plane; an
-    instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN."""
+    instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
+    ``cylinder`` (a :class:`warp_ep.objects.Cylinder`) adds a free cylinder per instance that
+    the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
+    and that stands on ``table`` (a plane like ``ground``; None: it falls freely)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     if workers > 1 and device == "cpu" and len(batch) > 1:
@@ -234,12 +238,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
                                   settle_speed=settle_speed, ground=ground,
-                                  fall_body=fall_body, fall_height=fall_height)
+                                  fall_body=fall_body, fall_height=fall_height,
+                                  cylinder=cylinder, table=table, hand_contact=hand_contact)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
                          launch_steps=launch_steps, ground=ground, fall_body=fall_body,
-                         fall_height=fall_height)
+                         fall_height=fall_height, cylinder=cylinder, table=table,
+                         hand_contact=hand_contact)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -262,7 +268,10 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
 
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
                   max_speed, settle_speed, progress, launch_steps, ground=None,
-                  fall_body=None, fall_height=0.0) -> Trajectory:
+                  fall_body=None, fall_height=0.0, cylinder=None, table=None,
+                  hand_contact=None) -> Trajectory:
+    from .objects import object_structs
+
     wp, K = sim.warp(), sim.kernels(precision)
     T = K.types
     model, N = batch.model, len(batch)
@@ -292,7 +301,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.spring_mode = SPRING_MODES[spring_mode]
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
-    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device)
+    body, obj = object_structs(precision, model, N, device, cylinder, table, hand_contact)
+    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj)
     gait = batch.gait_arrays()
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, arr(gait[name], wp.int32))
@@ -312,6 +322,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     x.status = wp.zeros(N, dtype=wp.int32, device=device)
     x.push_left = wp.zeros(N, dtype=wp.int32, device=device)
     x.push_fired = wp.zeros(N, dtype=wp.int32, device=device)
+    x.body = body
 
     r = K.step.Recorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
@@ -322,6 +333,10 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     r.energy = wp.full((N, n_frames), nan, dtype=T.scalar, device=device)
     r.contact_force = wp.full((N, n_frames, model.n_contacts), nan, dtype=T.scalar,
                               device=device)
+    r.object_pose = wp.full((N, n_frames, 7), nan, dtype=T.scalar, device=device)
+    r.object_velocity = wp.full((N, n_frames, 6), nan, dtype=T.scalar, device=device)
+    r.object_force = wp.full((N, n_frames, obj.n_shapes), nan, dtype=T.scalar, device=device)
+    r.table_force = wp.full((N, n_frames), nan, dtype=T.scalar, device=device)
 
     w = K.step.Work()
     for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
@@ -354,7 +369,9 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         model_name=model.name, dt=dt, record_every=int(record_every),
         t=np.arange(n_frames) * dt * record_every,
         q=r.q.numpy(), qd=r.qd.numpy(), hand=r.hand.numpy(), energy=r.energy.numpy(),
-        contact_force=r.contact_force.numpy(),
+        contact_force=r.contact_force.numpy(), object_pose=r.object_pose.numpy(),
+        object_velocity=r.object_velocity.numpy(),
+        object_force=r.object_force.numpy(), table_force=r.table_force.numpy(),
         status=status, ep_start_step=x.ep_start_step.numpy(), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 

@@ -129,9 +129,11 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
     return s
 
 
-def contact_params(precision: str, ground, rows: int, n_contacts: int, device: str):
+def contact_params(precision: str, ground, rows: int, n_contacts: int, device: str,
+                   obj=None):
     """The kernels' Contact struct from a :class:`warp_ep.batch.Ground` (None: no contact),
-    with fresh stiction anchors for ``rows`` instances."""
+    with fresh stiction anchors for ``rows`` instances; ``obj`` the ObjectContact struct of
+    the free cylinder (None: none, see :func:`warp_ep.objects.object_structs`)."""
     wp, K = warp(), kernels(precision)
     T = K.types
     c = K.contacts.Contact()
@@ -147,6 +149,11 @@ def contact_params(precision: str, ground, rows: int, n_contacts: int, device: s
     c.anchor = wp.zeros(shape, dtype=T.vec3, device=device)
     c.anchored = wp.zeros(shape, dtype=wp.int32, device=device)
     c.normal_force = wp.zeros(shape, dtype=T.scalar, device=device)
+    if obj is None:
+        from .objects import object_structs
+
+        obj = object_structs(precision, None, rows, device, None, None, None)[1]
+    c.obj = obj
     return c
 
 

@@ -16,6 +16,10 @@ key                    shape         meaning (SI units)
 ``ep_rest_length``     (N, E, S)     spring rest length at each EP, m (joint springs: rad)
 ``initial_rest_length`` (N, S)       rest lengths before the first ramp
 ``contact_force``      (N, F, C)     normal force of each contact sphere, N (NaN: no contact run)
+``object_pose``        (N, F, 7)     free cylinder's centre (m) and quaternion x, y, z, w (NaN: none)
+``object_velocity``    (N, F, 6)     its velocity (m/s) and angular velocity (rad/s), world
+``object_force``       (N, F, H)     normal force of each hand capsule on the cylinder, N
+``table_force``        (N, F)        the table's total normal force on the cylinder, N
 ``dt``, ``record_every`` scalars     time step (s) and frames' step stride
 =====================  ============  ==========================================================
 """
@@ -24,13 +28,14 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from .errors import InputError
 
 STATUS_NAMES = ("running", "settled", "diverged", "fallen")
+OPTIONAL = ("object_pose", "object_velocity", "object_force", "table_force")  # absent from older files
 
 
 @dataclass
@@ -51,6 +56,11 @@ class Trajectory:
     precision: str = "float32"
     device: str = "cpu"
     integrator: str = "euler"
+    # the free cylinder of a grasp run (NaN when there is none; empty in older files)
+    object_pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 7)))
+    object_velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
+    object_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    table_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -98,6 +108,8 @@ class Trajectory:
             values = {}
             for f in fields(cls):
                 if f.name not in data:
+                    if f.name in OPTIONAL:
+                        continue
                     raise InputError("trajectory", str(path), f"has no {f.name!r} array")
                 v = data[f.name]
                 values[f.name] = v.item() if v.ndim == 0 else v
