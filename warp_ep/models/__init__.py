@@ -40,5 +40,9 @@ register_model("humanoid", partial(build_humanoid, base="fixed"))
 register_model("humanoid-walk", partial(build_humanoid, base="planar"))
 register_model("hand", build_hand)
 
+from .grasp_hand import build_grasp_hand  # noqa: E402
+
+register_model("hand-grasp", build_grasp_hand)
+
 __all__ = ["Model", "ModelBuilder", "REVOLUTE", "PRISMATIC", "get_model", "model_names",
            "register_model", "check_spring_monotone"]

@@ -1,0 +1,67 @@
+"""Scores of a batch of grasps (paper §III-C), from the recorded cylinder pose, the wrist
+(the first three, slide, coordinates of ``hand-grasp``) and the hand's normal forces on the
+cylinder. Pure NumPy.
+
+``phase_start`` gives the times (s) at which the phases begin: ``lift`` (the lift EP is set),
+``hold`` (the wrist has reached the top), ``release`` (the fingers open).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+GRASP_SCORE_DOCS = {
+    "lift_height": "highest rise of the cylinder's centre above its start, m",
+    "held_time": "longest time the cylinder stayed >= 10 cm above its start, s",
+    "slip": "largest displacement of the cylinder relative to the wrist while held, m",
+    "peak_grip": "largest grip force (sum of the hand's normal forces on the cylinder), N",
+    "hold_grip": "mean grip force while held, N",
+    "dropped": "1 if the cylinder came back down to the table after the release",
+    "final_drop": "cylinder height at the end above its start, m (about 0 after a drop)",
+    "success": "1 if lifted >= 10 cm, held >= 1 s, slipped < 1 cm and dropped on release",
+}
+LIFTED = 0.10  # m
+HELD = 1.0  # s
+MAX_SLIP = 0.01  # m
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    best = run = 0
+    for m in mask:
+        run = run + 1 if m else 0
+        best = max(best, run)
+    return best
+
+
+def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 0.0,
+                mass=None) -> dict:
+    """Per-instance grasp scores (see GRASP_SCORE_DOCS) of a grasp trajectory."""
+    t = traj.t
+    frame_dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    pose = traj.object_pose
+    z = pose[:, :, 2]
+    rise = z - z[:, :1]
+    grip = np.nan_to_num(traj.object_force).sum(axis=-1)
+    wrist = traj.q[:, :, :3]
+    lifting = (t >= phase_start["lift"]) & (t < phase_start["release"])
+    holding = (t >= phase_start["hold"]) & (t < phase_start["release"])
+    after = t >= phase_start["release"] + 0.8
+    N = len(traj)
+    out = {k: np.zeros(N) for k in GRASP_SCORE_DOCS}
+    for i in range(N):
+        r = np.nan_to_num(rise[i], nan=-1.0)
+        out["lift_height"][i] = r[lifting].max() if lifting.any() else 0.0
+        out["held_time"][i] = _longest_run(r >= LIFTED) * frame_dt
+        rel = pose[i, :, :3] - wrist[i]
+        if holding.any():
+            h = np.flatnonzero(holding)
+            out["slip"][i] = np.nanmax(np.linalg.norm(rel[h] - rel[h[0]], axis=1))
+            out["hold_grip"][i] = grip[i, h].mean()
+        out["peak_grip"][i] = grip[i].max()
+        out["dropped"][i] = float(after.any() and np.all(r[after] < 0.02))
+        out["final_drop"][i] = r[-1]
+    out["slip"] = np.nan_to_num(out["slip"], nan=np.inf)
+    out["success"] = ((out["lift_height"] >= LIFTED) & (out["held_time"] >= HELD)
+                      & (out["slip"] < MAX_SLIP) & (out["dropped"] > 0)).astype(float)
+    out["status"] = traj.status
+    return out
