@@ -35,17 +35,18 @@ from .trajectory import Trajectory
 #: grasp parameters: name -> (default, low, high, doc); found by `warp-ep sweep
 #: sweeps/grasp_search.toml` (docs/grasping.md)
 GRASP_PARAMS = {
-    "finger_k_scale": (1.0, 0.01, 100.0, "factor on the 14 finger springs' default K"),
+    "finger_k_scale": (8.0, 0.01, 100.0, "factor on the 14 finger springs' default K"),
     "finger_b_scale": (1.0, 0.0, 100.0, "factor on the 14 finger springs' default B"),
-    "depth": (0.01, 0.0, 0.05, "how far inside the object the finger EPs are set, m"),
+    "depth": (0.03, 0.0, 0.05, "how far inside the object the finger EPs are set, m"),
     "mass": (0.4, 0.01, 5.0, "cylinder mass, kg"),
-    "radius": (0.03, 0.01, 0.06, "cylinder radius, m"),
+    "radius": (0.02, 0.01, 0.06, "cylinder radius, m"),
     "height": (0.12, 0.04, 0.3, "cylinder height, m"),
     "friction": (1.0, 0.0, 3.0, "mu of the hand-cylinder contacts"),
     "palm_gap": (0.005, 0.0, 0.05, "gap between palm and cylinder at the grasp pose, m"),
-    "mcp_offset": (0.02, -0.05, 0.08, "cylinder axis this far proximal of the MCP row, m"),
+    "mcp_offset": (0.015, -0.05, 0.08, "cylinder axis this far proximal of the MCP row, m"),
     "thumb": (0.0, 0.0, 1.0, "1: the thumb closes too (on this hand it presses on the top)"),
     "close_time": (0.3, 0.01, 2.0, "ramp T of the closing EP (Eq. 8), s; lift 0.3 s later"),
+    "lift_time": (1.5, 0.05, 3.0, "ramp T of the lift EP (Eq. 8), s"),
     "lift": (0.15, 0.0, 0.5, "how high the wrist rises, m"),
     "hold": (1.5, 0.0, 10.0, "how long the lifted cylinder is held, s"),
 }
@@ -204,14 +205,16 @@ def plan_grasp(model: Model, params: dict, *, dt: float = 1e-3) -> GraspPlan:
         q_start[i, base[2]] += 0.05
     steps = {k: (max(1, round(r / dt)), None if h is None else max(1, round(h / dt)))
              for k, (r, h) in TIMING.items()}
-    lift_hold = np.round((TIMING["lift"][0] + v["hold"]) / dt).astype(np.int64)
+    lift_ramp = np.maximum(1, np.round(v["lift_time"] / dt)).astype(np.int64)
+    lift_hold = lift_ramp + np.round(v["hold"] / dt).astype(np.int64)
     close_ramp = np.maximum(1, np.round(v["close_time"] / dt)).astype(np.int64)
     close_hold = close_ramp + steps["close"][1] - steps["close"][0]
     if np.ptp(lift_hold) > 0 or np.ptp(close_hold) > 0:
-        raise InputError("grasp.hold", v["hold"].tolist(), "hold and close_time must be the "
+        raise InputError("grasp.hold", v["hold"].tolist(), "hold, lift_time and close_time "
+                         "must be the "
                          "same for every instance of a run (the phases share one clock)")
     ramp = np.array([[steps[k][0] for k in TIMING]] * N, dtype=np.int64)
-    ramp[:, 1] = close_ramp
+    ramp[:, 1], ramp[:, 2] = close_ramp, lift_ramp
     hold = np.zeros((N, 4), dtype=np.int64)
     hold[:, 0], hold[:, 1] = steps["reach"][1], close_hold
     hold[:, 2] = lift_hold
@@ -224,7 +227,8 @@ def plan_grasp(model: Model, params: dict, *, dt: float = 1e-3) -> GraspPlan:
                                            TABLE_HEIGHT + 0.5 * v["height"]], axis=1))
     return GraspPlan(eps, q_start, cylinder, v, ramp, hold,
                      {"reach": 0.0, "close": steps["reach"][1] * dt, "lift": t_lift,
-                      "hold": t_lift + TIMING["lift"][0], "release": t_release}, duration)
+                      "hold": t_lift + float(lift_ramp[0]) * dt, "release": t_release},
+                     duration)
 
 
 def grasp_batch(model: Model, plan: GraspPlan) -> Batch:

@@ -14,7 +14,9 @@ GRASP_SCORE_DOCS = {
     "lift_height": "highest rise of the cylinder's centre above its start, m",
     "held_time": "longest time the cylinder stayed >= 10 cm above its start, s",
     "slip": "largest displacement of the cylinder relative to the wrist while held, m",
-    "peak_grip": "largest grip force (sum of the hand's normal forces on the cylinder), N",
+    "peak_grip": "largest grip force (sum of the hand's normal forces on the cylinder) "
+                 "averaged over 0.1 s, N",
+    "impact_grip": "largest recorded grip force (includes the fingers' 1-5 ms strikes), N",
     "hold_grip": "mean grip force while held, N",
     "dropped": "1 if the cylinder came back down to the table after the release",
     "final_drop": "cylinder height at the end above its start, m (about 0 after a drop)",
@@ -23,6 +25,13 @@ GRASP_SCORE_DOCS = {
 LIFTED = 0.10  # m
 HELD = 1.0  # s
 MAX_SLIP = 0.01  # m
+PEAK_WINDOW = 0.1  # s, averaging window of peak_grip
+
+
+def _moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    if window <= 1 or len(x) < window:
+        return x
+    return np.convolve(x, np.ones(window) / window, mode="valid")
 
 
 def _longest_run(mask: np.ndarray) -> int:
@@ -47,6 +56,7 @@ def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 
     holding = (t >= phase_start["hold"]) & (t < phase_start["release"])
     after = t >= phase_start["release"] + 0.8
     N = len(traj)
+    window = max(1, int(round(PEAK_WINDOW / frame_dt))) if frame_dt > 0 else 1
     out = {k: np.zeros(N) for k in GRASP_SCORE_DOCS}
     for i in range(N):
         r = np.nan_to_num(rise[i], nan=-1.0)
@@ -57,7 +67,8 @@ def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 
             h = np.flatnonzero(holding)
             out["slip"][i] = np.nanmax(np.linalg.norm(rel[h] - rel[h[0]], axis=1))
             out["hold_grip"][i] = grip[i, h].mean()
-        out["peak_grip"][i] = grip[i].max()
+        out["impact_grip"][i] = grip[i].max()
+        out["peak_grip"][i] = _moving_average(grip[i], window).max()
         out["dropped"][i] = float(after.any() and np.all(r[after] < 0.02))
         out["final_drop"][i] = r[-1]
     out["slip"] = np.nan_to_num(out["slip"], nan=np.inf)

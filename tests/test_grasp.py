@@ -1,0 +1,80 @@
+"""Grasping (paper §III-C) with the hand on a moving wrist base: reach, close with the finger
+EPs inside the cylinder, lift >= 10 cm, hold >= 1 s without slipping, release and drop; the
+grip force rises with the finger stiffness K."""
+
+import numpy as np
+import pytest
+
+from warp_ep.errors import InputError
+from warp_ep.grasp import (capsule_cylinder_distance, finger_closure, grasp_pose, plan_grasp,
+                           run_grasp)
+from warp_ep.models import get_model, kinematics
+
+
+@pytest.fixture(scope="module")
+def model():
+    return get_model("hand-grasp")
+
+
+def test_grasp_lifts_holds_and_releases_a_cylinder(model):
+    run = run_grasp({"mass": [0.3, 0.5]}, model=model)
+    s = run.scores
+    assert (run.trajectory.status != 2).all()
+    assert (s["lift_height"] >= 0.10).all(), s["lift_height"]
+    assert (s["held_time"] >= 1.0).all(), s["held_time"]
+    assert (s["slip"] < 0.01).all(), s["slip"]
+    assert (s["dropped"] == 1).all()
+    assert (s["success"] == 1).all()
+    # held in the air by friction alone: no table force while lifted, grip well above m g / mu
+    t, ps = run.trajectory.t, run.plan.phase_start
+    hold = (t >= ps["hold"]) & (t < ps["release"])
+    assert np.nanmax(run.trajectory.table_force[:, hold]) == 0.0
+    assert (s["hold_grip"] > np.array([0.3, 0.5]) * 9.81).all()
+    # after the release it is back on the table, carrying its weight there
+    np.testing.assert_allclose(run.trajectory.table_force[:, -1], [0.3 * 9.81, 0.5 * 9.81],
+                               rtol=0.05)
+
+
+def test_peak_grip_force_rises_with_finger_stiffness(model):
+    K = [2.5, 5.0, 10.0, 20.0]
+    run = run_grasp({"finger_k_scale": K}, model=model, duration=1.3)  # reach and close
+    peak = run.scores["peak_grip"]
+    assert np.all(np.diff(peak) > 0), dict(zip(K, peak.round(2)))
+    assert peak[-1] > 2 * peak[0]
+
+
+def test_finger_eps_lie_inside_the_object_by_the_depth(model):
+    """With depth 0 the closing EP puts each touching phalanx on the surface; with depth d
+    it is pressed about d into it."""
+    R, H = 0.02, 0.12
+    wrist = grasp_pose(model, R, H, 0.005, 0.02)
+    q = model.q_initial.copy()
+    q[:3] = wrist
+    centre = np.array([0.0, 0.0, 0.06])
+    names = [n for n in model.body_names if n.split("_")[0] in ("index", "middle", "ring")]
+    for depth in (0.0, 0.004):
+        closed = finger_closure(model, q, centre, R, H / 2, depth)
+        rot, pos = kinematics.body_transforms(model, closed)
+        gaps = []
+        for name in names:
+            j = model.dof_index(name)
+            a = pos[j] + rot[j] @ model.capsule_from[j] - centre
+            b = pos[j] + rot[j] @ model.capsule_to[j] - centre
+            gaps.append(float(capsule_cylinder_distance(a, b, model.capsule_radius[j], R, H / 2)))
+        touching = [g for g, n in zip(gaps, names)
+                    if closed[model.dof_index(n)] < model.joint_upper[model.dof_index(n)] - 1e-9]
+        assert touching, gaps
+        # the grid step of the joint search (0.5 deg) over a ~5 cm lever: < 0.5 mm
+        np.testing.assert_allclose(touching, -depth, atol=5e-4)
+
+
+@pytest.mark.parametrize("field, value", [("finger_k_scale", -1.0), ("radius", -0.02),
+                                          ("mass", 0.0), ("depth", np.nan)])
+def test_bad_grasp_parameters_name_the_field(model, field, value):
+    with pytest.raises(InputError, match=f"grasp.{field}"):
+        plan_grasp(model, {field: value})
+
+
+def test_unknown_grasp_parameter(model):
+    with pytest.raises(InputError, match="grasp.stiffness"):
+        plan_grasp(model, {"stiffness": 3.0})
