@@ -22,7 +22,8 @@ def test_grasp_lifts_holds_and_releases_a_cylinder(model):
     assert (run.trajectory.status != 2).all()
     assert (s["lift_height"] >= 0.10).all(), s["lift_height"]
     assert (s["held_time"] >= 1.0).all(), s["held_time"]
-    assert (s["slip"] < 0.01).all(), s["slip"]
+    assert (s["slip"] < 0.005).all(), s["slip"]  # no creep while held
+    assert (s["hand_shift"] < 0.02).all(), s["hand_shift"]  # the grasp gives a little under the load
     assert (s["dropped"] == 1).all()
     assert (s["success"] == 1).all()
     # held in the air by friction alone: no table force while lifted, grip well above m g / mu

@@ -13,18 +13,21 @@ import numpy as np
 GRASP_SCORE_DOCS = {
     "lift_height": "highest rise of the cylinder's centre above its start, m",
     "held_time": "longest time the cylinder stayed >= 10 cm above its start, s",
-    "slip": "largest displacement of the cylinder relative to the wrist while held, m",
+    "slip": "largest displacement of the cylinder relative to the wrist while held (the hold, "
+            "from the wrist reaching the top to the release), m",
+    "hand_shift": "largest displacement of the cylinder relative to the wrist from the lift's "
+             "start to the release (the grasp giving under the load, or a drop), m",
     "peak_grip": "largest grip force (sum of the hand's normal forces on the cylinder) "
                  "averaged over 0.1 s, N",
     "impact_grip": "largest recorded grip force (includes the fingers' 1-5 ms strikes), N",
     "hold_grip": "mean grip force while held, N",
     "dropped": "1 if the cylinder came back down to the table after the release",
     "final_drop": "cylinder height at the end above its start, m (about 0 after a drop)",
-    "success": "1 if lifted >= 10 cm, held >= 1 s, slipped < 1 cm and dropped on release",
+    "success": "1 if lifted >= 10 cm, held >= 1 s, slipped < 5 mm and dropped on release",
 }
 LIFTED = 0.10  # m
 HELD = 1.0  # s
-MAX_SLIP = 0.01  # m
+MAX_SLIP = 0.005  # m
 PEAK_WINDOW = 0.1  # s, averaging window of peak_grip
 
 
@@ -63,15 +66,18 @@ def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 
         out["lift_height"][i] = r[lifting].max() if lifting.any() else 0.0
         out["held_time"][i] = _longest_run(r >= LIFTED) * frame_dt
         rel = pose[i, :, :3] - wrist[i]
+        for name, span in (("hand_shift", lifting), ("slip", holding)):
+            if span.any():
+                h = np.flatnonzero(span)
+                out[name][i] = np.nanmax(np.linalg.norm(rel[h] - rel[h[0]], axis=1))
         if holding.any():
-            h = np.flatnonzero(holding)
-            out["slip"][i] = np.nanmax(np.linalg.norm(rel[h] - rel[h[0]], axis=1))
-            out["hold_grip"][i] = grip[i, h].mean()
+            out["hold_grip"][i] = grip[i, holding].mean()
         out["impact_grip"][i] = grip[i].max()
         out["peak_grip"][i] = _moving_average(grip[i], window).max()
         out["dropped"][i] = float(after.any() and np.all(r[after] < 0.02))
         out["final_drop"][i] = r[-1]
-    out["slip"] = np.nan_to_num(out["slip"], nan=np.inf)
+    for name in ("slip", "hand_shift"):
+        out[name] = np.nan_to_num(out[name], nan=np.inf)
     out["success"] = ((out["lift_height"] >= LIFTED) & (out["held_time"] >= HELD)
                       & (out["slip"] < MAX_SLIP) & (out["dropped"] > 0)).astype(float)
     out["status"] = traj.status

@@ -40,6 +40,9 @@ def make_report(store, out_dir=None, *, scores=DEFAULT_SCORES, top: int = 10,
                                                         + "_report")
     out.mkdir(parents=True, exist_ok=True)
     scores = [s for s in scores if s in flat.data_vars]
+    if not scores:  # a task without the reach scores (grasp, walk): its own scalar outputs
+        scores = [v for v in flat.data_vars if v != "status" and flat[v].ndim == 1
+                  and np.issubdtype(flat[v].dtype, np.number)][:6]
     if by not in flat.data_vars:
         raise InputError("by", by, f"not an output of this sweep; choose from "
                                    f"{sorted(v for v in flat.data_vars)}")
