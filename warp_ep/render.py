@@ -28,7 +28,7 @@ Conventions
   3-vector the step itself; a ``(K, 3)`` array one offset per snapshot), to spread postures that
   would overlap, e.g. walking in place. Trails and targets are not moved.
 * Obstacles use the dicts of :func:`warp_ep.export_usd.export_usd` (``box``: ``center``, ``size``;
-  ``cylinder``: ``center``, ``radius``, ``height``, ``axis``; ``sphere``: ``center``, ``radius``;
+  ``cylinder``: ``center``, ``radius``, ``height``, ``axis`` (or ``direction``, any 3-vector); ``sphere``: ``center``, ``radius``;
   optional ``color``; ``transform`` is not supported here). The ground is a thin light slab whose
   top face is ``ground_z`` (default: ``model.meta["ground_z"]`` if the model has it, else just
   below everything drawn).
@@ -470,7 +470,7 @@ def _obstacle_mesh(pv, o: dict):
         return pv.Box(bounds=(c[0] - s[0] / 2, c[0] + s[0] / 2, c[1] - s[1] / 2, c[1] + s[1] / 2,
                               c[2] - s[2] / 2, c[2] + s[2] / 2))
     if o["kind"] == "cylinder":
-        axis = np.eye(3)["XYZ".index(o["axis"])]
+        axis = o.get("direction", np.eye(3)["XYZ".index(o["axis"])])
         return pv.Cylinder(center=c, direction=axis, radius=o["radius"], height=o["height"],
                            resolution=48)
     return pv.Sphere(center=c, radius=o["radius"], theta_resolution=36, phi_resolution=24)
@@ -480,6 +480,8 @@ def _obstacle_corners(o: dict) -> np.ndarray:
     c = o["center"]
     if o["kind"] == "box":
         half = o["size"] / 2
+    elif o["kind"] == "cylinder" and "direction" in o:
+        half = np.full(3, np.hypot(o["radius"], o["height"] / 2))
     elif o["kind"] == "cylinder":
         half = np.full(3, o["radius"])
         half["XYZ".index(o["axis"])] = o["height"] / 2
@@ -913,6 +915,11 @@ def _check_obstacle(k: int, o) -> dict:
         if axis not in ("X", "Y", "Z"):
             raise InputError(f"{field}.axis", o.get("axis"), "must be 'X', 'Y' or 'Z'")
         out["axis"] = axis
+        if o.get("direction") is not None:  # any axis direction (a tilted cylinder)
+            d = _vec3(f"{field}.direction", o["direction"])
+            if np.linalg.norm(d) < 1e-12:
+                raise InputError(f"{field}.direction", o["direction"], "must be non-zero")
+            out["direction"] = d / np.linalg.norm(d)
     return out
 
 
