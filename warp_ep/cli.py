@@ -197,6 +197,60 @@ def walk(duration, dt, device, out, picture, **params):
                f"{', walk.png' if picture else ''})")
 
 
+def _grasp_options(fn):
+    """One --NAME option per grasp parameter of warp_ep.grasp (comma lists: one grasp each)."""
+    from .grasp import GRASP_PARAMS
+
+    for name, (default, low, high, doc) in reversed(list(GRASP_PARAMS.items())):
+        fn = click.option(f"--{name.replace('_', '-')}", name, default=None,
+                          help=f"{doc} [{low}..{high}; default {default}]")(fn)
+    return fn
+
+
+@main.command()
+@_grasp_options
+@click.option("--duration", type=float, default=None, help="s (default: to 1 s after release)")
+@click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--workers", type=int, default=1, show_default=True, help="CPU processes")
+@click.option("--out", default="outputs/grasp", show_default=True, help="run folder to create")
+@click.option("--picture/--no-picture", default=True,
+              help="Fig. 10 strobe of grasp 0 and a height / grip-force plot")
+def grasp(duration, dt, device, workers, out, picture, **params):
+    """Reach to a cylinder with the hand on a moving wrist, close the fingers with their EPs
+    inside it, lift, hold, release (paper §III-C); write a run folder with the cylinder's
+    pose, the contact forces and the grasp events. Comma lists give one grasp each."""
+    from .grasp import run_grasp
+    from .runfolder import check_out_dir, grasp_record, write_run
+
+    try:
+        check_out_dir(out)
+        values = {k: np.atleast_1d(_floats(v, k)) for k, v in params.items() if v is not None}
+        run = run_grasp(values, dt=dt, record_every=max(1, int(round(0.01 / dt))),
+                        device=device, workers=workers, duration=duration)
+
+        def draw(folder):
+            from .grasp_render import grasp_plot, grasp_strobe
+
+            v = run.plan.values
+            grasp_strobe(run.model, run.trajectory, run.plan.phase_start, v["radius"][0],
+                         v["height"][0], folder / "grasp.png")
+            grasp_plot(run.trajectory, run.plan.phase_start, folder / "grasp_forces.png")
+
+        folder = write_run(out, run.trajectory, grasp_record(run, command=" ".join(sys.argv)),
+                           draw if picture else None)
+    except WarpEPError as err:
+        _fail(err)
+    s = run.scores
+    click.echo(f"{len(run.batch)} grasp(s): {int(s['success'].sum())} lifted >= 10 cm, held "
+               f">= 1 s and released; lift {np.round(s['lift_height'], 3).tolist()} m, held "
+               f"{np.round(s['held_time'], 2).tolist()} s, slip "
+               f"{np.round(s['slip'] * 1000, 2).tolist()} mm, peak grip "
+               f"{np.round(s['peak_grip'], 1).tolist()} N")
+    click.echo(f"run folder: {folder}  (run.json, trajectory.npz"
+               f"{', grasp.png, grasp_forces.png' if picture else ''})")
+
+
 def random_reachable_targets(model, n: int, seed: int) -> np.ndarray:
     """Hand positions of random postures within the joint limits: reachable by construction."""
     from .models import kinematics

@@ -126,6 +126,42 @@ def walk_record(run, *, command="") -> dict:
             "contact_names": list(run.model.contact_names), "instances": instances}
 
 
+def grasp_record(run, *, command="") -> dict:
+    """run.json of a :class:`warp_ep.grasp.GraspRun`: the walk layout, with each instance's
+    grasp parameters, cylinder, phase times, events and scores."""
+    from .scores.grasp import grasp_events
+
+    b, traj, plan = run.batch, run.trajectory, run.plan
+    events = grasp_events(traj, plan.phase_start)
+    gait = b.gait_arrays()
+    cyl = plan.cylinder.per_instance(len(b))
+    instances = []
+    for i in range(len(b)):
+        instances.append({
+            "index": i, "K": b.stiffness[i], "B": b.damping[i], "T": b.ramp_steps[i],
+            "q_start": b.q_initial[i],
+            "grasp": {k: float(v[i]) for k, v in plan.values.items()},
+            "cylinder": {k: v[i] for k, v in cyl.items()},
+            "ep_hold_steps": gait["ep_hold_steps"][i],
+            "eps": [{"phase": name, "q": b.ep_q[i, e],
+                     "rest_length": traj.ep_rest_length[i, e],
+                     "set_at_step": int(traj.ep_start_step[i, e])}
+                    for e, name in enumerate(("reach", "close", "lift", "release"))],
+            "events": {k: v[i] for k, v in events.items()},
+            "status": traj.status_names[i],
+            "scores": {k: v[i] for k, v in run.scores.items() if k != "status"},
+        })
+    return {"command": command, "created": _dt.datetime.now(_dt.timezone.utc).isoformat(
+                timespec="seconds"),
+            "versions": versions(), "task": "grasp",
+            "model": {"name": run.model.name, "options": {}, "summary": run.model.summary()},
+            "options": run.options, "phase_start": plan.phase_start,
+            "spring_names": list(run.model.spring_names),
+            "dof_names": list(run.model.body_names),
+            "contact_names": list(run.model.contact_names),
+            "object_contact_names": run.options["shape_names"], "instances": instances}
+
+
 def run_record(run, *, command="", seed=None, model_options=None) -> dict:
     b, traj, sched = run.batch, run.trajectory, run.plan
     instances = []

@@ -82,3 +82,21 @@ def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 
                       & (out["slip"] < MAX_SLIP) & (out["dropped"] > 0)).astype(float)
     out["status"] = traj.status
     return out
+
+
+def grasp_events(traj, phase_start: dict, *, touch: float = 0.1) -> dict:
+    """Per-instance event times (s, NaN if it never happened): ``first_touch`` (grip force
+    first above ``touch`` N), ``lift_off`` (the table first stops carrying the cylinder after
+    the lift starts), ``touch_down`` (the table carries it again after the release)."""
+    t = traj.t
+    grip = np.nan_to_num(traj.object_force).sum(axis=-1)
+    table = np.nan_to_num(traj.table_force)
+    out = {k: np.full(len(traj), np.nan) for k in ("first_touch", "lift_off", "touch_down")}
+    for i in range(len(traj)):
+        for name, mask in (("first_touch", grip[i] > touch),
+                           ("lift_off", (t >= phase_start["lift"]) & (table[i] <= 0)),
+                           ("touch_down", (t >= phase_start["release"]) & (table[i] > touch))):
+            hit = np.flatnonzero(mask)
+            if hit.size:
+                out[name][i] = t[hit[0]]
+    return out
