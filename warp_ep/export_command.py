@@ -208,9 +208,46 @@ def export_run_usd(run_dir, out, *, select=None, top=None, by=None, fps=None):
     t_load = _time.perf_counter() - t0
     info = export_usd(path, model, np.asarray(traj.t, float), q,
                       instance_ids=chosen["index"].to_numpy(dtype=int), params=params,
-                      scores=scores, obstacles=[obstacle] if obstacle else (), fps=fps)
+                      scores=scores, obstacles=[obstacle] if obstacle else (), fps=fps,
+                      instance_obstacles=_free_cylinders(meta, traj, rows))
     info["seconds"] = {"load_and_select": t_load, **info["seconds"]}
     return info, chosen
+
+
+def _free_cylinders(meta: dict, traj, rows) -> list | None:
+    """The grasped cylinder of each selected instance of a grasp run folder, as an obstacle
+    whose time-sampled transform is its recorded pose (None for runs without one)."""
+    pose = np.asarray(getattr(traj, "object_pose", np.zeros((0, 0, 7))), dtype=float)
+    if pose.size == 0 or not np.isfinite(pose).any():
+        return None
+    out = []
+    for r in rows:
+        cyl = meta["instances"][r].get("cylinder") or {}
+        p = pose[r].copy()
+        bad = ~np.isfinite(p).all(axis=1)  # frames after a divergence: hold the last pose
+        if bad.any():
+            good = np.flatnonzero(~bad)
+            p[bad] = p[good[np.searchsorted(good, np.flatnonzero(bad), side="right") - 1]
+                       if good.size else 0]
+        out.append([{"kind": "cylinder", "name": "cylinder", "center": (0.0, 0.0, 0.0),
+                     "radius": float(cyl.get("radius", 0.02)),
+                     "height": float(cyl.get("height", 0.12)), "axis": "Z",
+                     "color": (0.85, 0.45, 0.2), "transform": pose_matrices(p)}])
+    return out
+
+
+def pose_matrices(pose: np.ndarray) -> np.ndarray:
+    """(F, 4, 4) column-vector transforms of poses (F, 7): position and quaternion x, y, z, w."""
+    x, y, z, w = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
+    T = np.zeros((len(pose), 4, 4))
+    T[:, 0] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+                        pose[:, 0]], -1)
+    T[:, 1] = np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+                        pose[:, 1]], -1)
+    T[:, 2] = np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
+                        pose[:, 2]], -1)
+    T[:, 3, 3] = 1.0
+    return T
 
 
 def _export_sweep_usd(store, path, *, select, top, by, fps, t0):

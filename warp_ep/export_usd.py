@@ -87,7 +87,8 @@ _SNAP = 1e-6  # time codes / rates this close to an integer are rounded to it
 # ---- public API -------------------------------------------------------------------------------
 
 def export_usd(path, model: Model, t, q, *, instance_ids=None, params=None, scores=None,
-               spacing=None, obstacles=(), fps=None, ground_z=None) -> dict:
+               spacing=None, obstacles=(), fps=None, ground_z=None,
+               instance_obstacles=None) -> dict:
     """Write the trajectories ``q`` (N, F, n) sampled at times ``t`` (F,) to the stage ``path``.
 
     Parameters
@@ -123,6 +124,11 @@ def export_usd(path, model: Model, t, q, *, instance_ids=None, params=None, scor
         instance's frame, i.e. the model's world frame; True: one copy under
         ``/World/obstacles`` in stage coordinates). With ``fps`` resampling a time-sampled
         transform takes the nearest source frame.
+    instance_obstacles : sequence of N sequences of dict, optional
+        Obstacles of one instance only (e.g. the grasped cylinder, whose time-sampled
+        ``transform`` is that instance's simulated pose), in the same form as ``obstacles``
+        (``shared`` is ignored), authored under ``instance_<id>/obstacles`` beside the
+        instance's non-shared ``obstacles``.
     fps : float, optional
         Export frame rate; default: every frame of ``t`` (see the module docstring).
     ground_z : float, optional
@@ -160,6 +166,18 @@ def export_usd(path, model: Model, t, q, *, instance_ids=None, params=None, scor
                          "body names must be distinct USD identifiers other than 'obstacles'")
     _unique_names("obstacles", [o["name"] for o in obs if o["shared"]])
     _unique_names("obstacles", [o["name"] for o in obs if not o["shared"]])
+    per_inst = [[] for _ in range(n_inst)]
+    if instance_obstacles is not None:
+        groups = _as_list("instance_obstacles", instance_obstacles)
+        if len(groups) != n_inst:
+            raise InputError("instance_obstacles", len(groups),
+                             f"must hold one list per instance ({n_inst})")
+        for i, group in enumerate(groups):
+            per_inst[i] = [{**_check_obstacle(k, o, n_src), "shared": False}
+                           for k, o in enumerate(_as_list(f"instance_obstacles[{i}]", group))]
+            _unique_names(f"instance_obstacles[{i}]",
+                          [o["name"] for o in obs if not o["shared"]]
+                          + [o["name"] for o in per_inst[i]])
     if ground_z is None:  # the model's own ground (humanoids stand on z = 0), else below it all
         ground_z = model.meta.get("ground_z", -1.05 * radius if radius > 0 else 0.0)
     ground_z = _finite_float("ground_z", ground_z)
@@ -235,10 +253,10 @@ def export_usd(path, model: Model, t, q, *, instance_ids=None, params=None, scor
                 if capsules[b] is not None:
                     _author_capsule(body, capsules[b], _BODY_COLORS[b % len(_BODY_COLORS)])
                     n_prims += 1
-            if own:
+            if own or per_inst[i]:
                 scope = _prim(inst, "obstacles", "Scope")
                 n_prims += 1
-                for o in own:
+                for o in own + per_inst[i]:
                     n_prims += _author_obstacle(scope, o, codes_list, src_frame)
                     n_samples += len(codes_list) if o["sampled"] else 0
     seconds["author"] = _time.perf_counter() - t_author - seconds["kinematics"]

@@ -36,7 +36,8 @@ from .trajectory import Trajectory
 #: sweeps/grasp_search.toml` (docs/grasping.md)
 GRASP_PARAMS = {
     "finger_k_scale": (8.0, 0.01, 100.0, "factor on the 14 finger springs' default K"),
-    "finger_b_scale": (1.0, 0.0, 100.0, "factor on the 14 finger springs' default B"),
+    "finger_b_scale": (1.0, 0.0, 100.0, "factor on the 14 finger springs' B (1: the default "
+                       "damping ratio, 0.7, at any finger_k_scale)"),
     "depth": (0.03, 0.0, 0.05, "how far inside the object the finger EPs are set, m"),
     "mass": (0.4, 0.01, 5.0, "cylinder mass, kg"),
     "radius": (0.02, 0.01, 0.06, "cylinder radius, m"),
@@ -221,7 +222,7 @@ def plan_grasp(model: Model, params: dict, *, dt: float = 1e-3) -> GraspPlan:
     hold[:, 3] = 0
     t_lift = (steps["reach"][1] + int(close_hold[0])) * dt
     t_release = t_lift + float(lift_hold[0]) * dt
-    duration = t_release + 1.0
+    duration = t_release + 1.5
     cylinder = Cylinder(mass=v["mass"], radius=v["radius"], height=v["height"],
                         position=np.stack([np.full(N, CYLINDER_X), np.full(N, CYLINDER_Y),
                                            TABLE_HEIGHT + 0.5 * v["height"]], axis=1))
@@ -236,7 +237,9 @@ def grasp_batch(model: Model, plan: GraspPlan) -> Batch:
     v = plan.values
     K = np.where(fingers, model.spring_stiffness * v["finger_k_scale"][:, None],
                  model.spring_stiffness)
-    B = np.where(fingers, model.spring_damping * v["finger_b_scale"][:, None],
+    # B ~ sqrt(K) keeps each finger joint's damping ratio at the hand's default (0.7)
+    B = np.where(fingers, model.spring_damping
+                 * (v["finger_b_scale"] * np.sqrt(v["finger_k_scale"]))[:, None],
                  model.spring_damping)
     batch = Batch.build(model, plan.eps, q_initial=plan.q_start, stiffness=K, damping=B,
                         ramp_steps=plan.ramp_steps, rest_mode="hold",
@@ -276,7 +279,7 @@ def run_grasp(params: dict | None = None, *, model: Model | str = "hand-grasp",
     traj = simulate(batch, duration=duration, dt=dt, record_every=record_every, device=device,
                     precision=precision, workers=workers, cylinder=plan.cylinder, table=table,
                     hand_contact=contact, progress=progress)
-    scores = score_grasp(traj, plan.phase_start, lift=plan.values["lift"],
+    scores = score_grasp(traj, plan.phase_start, model=model, lift=plan.values["lift"],
                          height=plan.values["height"], table_height=TABLE_HEIGHT,
                          mass=plan.values["mass"])
     options = dict(duration=duration, dt=dt, record_every=record_every, device=device,

@@ -1,6 +1,6 @@
-"""Scores of a batch of grasps (paper §III-C), from the recorded cylinder pose, the wrist
-(the first three, slide, coordinates of ``hand-grasp``) and the hand's normal forces on the
-cylinder. Pure NumPy.
+"""Scores of a batch of grasps (paper §III-C), from the recorded cylinder pose, the palm's pose
+(host forward kinematics of ``hand-grasp``) and the hand's normal forces on the cylinder.
+Pure NumPy.
 
 ``phase_start`` gives the times (s) at which the phases begin: ``lift`` (the lift EP is set),
 ``hold`` (the wrist has reached the top), ``release`` (the fingers open).
@@ -13,9 +13,9 @@ import numpy as np
 GRASP_SCORE_DOCS = {
     "lift_height": "highest rise of the cylinder's centre above its start, m",
     "held_time": "longest time the cylinder stayed >= 10 cm above its start, s",
-    "slip": "largest displacement of the cylinder relative to the wrist while held (the hold, "
+    "slip": "largest displacement of the cylinder in the palm's frame while held (the hold, "
             "from the wrist reaching the top to the release), m",
-    "hand_shift": "largest displacement of the cylinder relative to the wrist from the lift's "
+    "hand_shift": "largest displacement of the cylinder in the palm's frame from the lift's "
              "start to the release (the grasp giving under the load, or a drop), m",
     "peak_grip": "largest grip force (sum of the hand's normal forces on the cylinder) "
                  "averaged over 0.1 s, N",
@@ -45,16 +45,29 @@ def _longest_run(mask: np.ndarray) -> int:
     return best
 
 
-def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 0.0,
+def palm_coordinates(model, traj) -> np.ndarray:
+    """The cylinder's centre in the palm's frame (the ``wrist_flex`` body), (N, F, 3): what
+    moves there moves relative to the hand, not with it."""
+    from ..models import kinematics
+
+    palm = model.dof_index("wrist_flex")
+    q = np.nan_to_num(traj.q)
+    rot, pos = kinematics.body_transforms(model, q)
+    d = traj.object_pose[:, :, :3] - pos[:, :, palm]
+    return np.einsum("nfji,nfj->nfi", rot[:, :, palm], d)
+
+
+def score_grasp(traj, phase_start: dict, *, model, lift, height, table_height: float = 0.0,
                 mass=None) -> dict:
-    """Per-instance grasp scores (see GRASP_SCORE_DOCS) of a grasp trajectory."""
+    """Per-instance grasp scores (see GRASP_SCORE_DOCS) of a grasp trajectory of ``model``
+    (hand-grasp)."""
     t = traj.t
     frame_dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     pose = traj.object_pose
     z = pose[:, :, 2]
     rise = z - z[:, :1]
     grip = np.nan_to_num(traj.object_force).sum(axis=-1)
-    wrist = traj.q[:, :, :3]
+    in_palm = palm_coordinates(model, traj)
     lifting = (t >= phase_start["lift"]) & (t < phase_start["release"])
     holding = (t >= phase_start["hold"]) & (t < phase_start["release"])
     after = t >= phase_start["release"] + 0.8
@@ -65,7 +78,7 @@ def score_grasp(traj, phase_start: dict, *, lift, height, table_height: float = 
         r = np.nan_to_num(rise[i], nan=-1.0)
         out["lift_height"][i] = r[lifting].max() if lifting.any() else 0.0
         out["held_time"][i] = _longest_run(r >= LIFTED) * frame_dt
-        rel = pose[i, :, :3] - wrist[i]
+        rel = in_palm[i]
         for name, span in (("hand_shift", lifting), ("slip", holding)):
             if span.any():
                 h = np.flatnonzero(span)
