@@ -12,7 +12,8 @@ def test_figures_are_real_and_indexed(tmp_path):
     names = {p.name for p in written}
     assert names == {"fig2_planning.png", "fig5_reach_snapshots.png", "fig6_via_point.png",
                      "fig7_path_speed.png", "fig5_reach_strobe.png", "fig6_desk_strobe.png",
-                     "fig8_gait_eps.png", "fig9_walking.png"}
+                     "fig8_gait_eps.png", "fig9_walking.png", "fig10_grasp.png",
+                     "fig10_grasp_forces.png"}
     index = (tmp_path / "index.md").read_text()
     images = {}
     for path in written:

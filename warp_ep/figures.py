@@ -9,7 +9,9 @@
   1985) with the same end points and duration, the usual model of such data;
 * Figs. 5, 6 in 3-D (pyvista strobes); Fig. 8 -- the four EPs of a gait cycle; Fig. 9 -- the
   humanoid walking from two views (the best walker found so far, which falls after about two
-  strides: docs/walking.md). Fig. 10 (grasp) is not reproduced yet.
+  strides: docs/walking.md); Fig. 10 -- the hand reaching for, grasping, lifting and releasing
+  a cylinder (pyvista strobe, ``hand-grasp`` with the default grasp, docs/grasping.md), with
+  its height and grip-force plot.
 
 Every figure is written atomically and listed in ``index.md``.
 """
@@ -208,8 +210,23 @@ def figures_8_9(out: Path) -> list[Path]:
     return [p8, p9]
 
 
+def figure10(out: Path) -> list[Path]:
+    """Fig. 10: the default grasp (hand on a moving wrist, docs/grasping.md) as a strobe of
+    five phases, and the cylinder's height and the grip force against time."""
+    from .grasp import run_grasp
+    from .grasp_render import grasp_plot, grasp_strobe
+
+    run = run_grasp({})
+    v, ps = run.plan.values, run.plan.phase_start
+    p10 = out / "fig10_grasp.png"
+    grasp_strobe(run.model, run.trajectory, ps, v["radius"][0], v["height"][0], p10)
+    p10b = out / "fig10_grasp_forces.png"
+    grasp_plot(run.trajectory, ps, p10b)
+    return [p10, p10b]
+
+
 FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6, "fig5_6_3d": figures_3d,
-           "fig8_9": figures_8_9}
+           "fig8_9": figures_8_9, "fig10": figure10}
 
 
 def make_figures(out_dir, only=None) -> list[Path]:
