@@ -82,7 +82,8 @@ def score_grasp(traj, phase_start: dict, *, model, lift, height, table_height: f
         for name, span in (("hand_shift", lifting), ("slip", holding)):
             if span.any():
                 h = np.flatnonzero(span)
-                out[name][i] = np.nanmax(np.linalg.norm(rel[h] - rel[h[0]], axis=1))
+                d = np.linalg.norm(rel[h] - rel[h[0]], axis=1)
+                out[name][i] = d.max() if np.isfinite(d).all() else np.nan  # diverged: inf
         if holding.any():
             out["hold_grip"][i] = grip[i, holding].mean()
         out["impact_grip"][i] = grip[i].max()
