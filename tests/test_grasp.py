@@ -23,7 +23,7 @@ def test_grasp_lifts_holds_and_releases_a_cylinder(model):
     assert (s["lift_height"] >= 0.10).all(), s["lift_height"]
     assert (s["held_time"] >= 1.0).all(), s["held_time"]
     assert (s["slip"] < 0.005).all(), s["slip"]  # no creep while held
-    assert (s["hand_shift"] < 0.02).all(), s["hand_shift"]  # the grasp gives a little under the load
+    assert (s["hand_shift"] < 0.02).all(), s["hand_shift"]  # gives a little under the load
     assert (s["dropped"] == 1).all()
     assert (s["success"] == 1).all()
     # held in the air by friction alone: no table force while lifted, grip well above m g / mu
@@ -81,3 +81,21 @@ def test_bad_grasp_parameters_name_the_field(model, field, value):
 def test_unknown_grasp_parameter(model):
     with pytest.raises(InputError, match="grasp.stiffness"):
         plan_grasp(model, {"stiffness": 3.0})
+
+
+def test_grasp_sweep_task_groups_runs_by_shared_parameters():
+    """The sweep task runs instances that differ in a shared parameter (lift_time) as separate
+    batches and puts every score back in its instance's row."""
+    from warp_ep.sweep.tasks import get_task
+
+    task = get_task("grasp")
+    n = 3
+    params = {name: np.full(n, spec.default, dtype=float) for name, spec in task.params.items()}
+    params["lift_time"] = np.array([1.5, 0.6, 1.5])
+    params["finger_k_scale"] = np.array([8.0, 8.0, 0.5])  # the last one too weak to lift
+    out = task.run(params, device="cpu", seed=0)
+    assert set(out) == set(task.output_names())
+    assert out["success"].tolist() == [1.0, 1.0, 0.0]
+    # the slower lift passes 10 cm earlier in its ramp, so it spends longer above it
+    assert out["held_time"][0] > out["held_time"][1] > 1.0
+    assert out["status"].dtype == np.int8

@@ -123,7 +123,8 @@ def pads_model():
     return b.build(end_effector=("pad0", (0, 0, 0)), check_springs=False)
 
 
-def squeeze(ratio, friction=0.8, stiffness=2e3, duration=1.0, height=CYL["height"]):
+def squeeze(ratio, friction=0.8, stiffness=2e3, duration=1.0, height=CYL["height"],
+            integrator="euler"):
     """Pads pressing with a total normal force N such that mu N = ratio * m g, each pad
     starting at its static penetration (so the force is there from t = 0)."""
     model = pads_model()
@@ -134,19 +135,18 @@ def squeeze(ratio, friction=0.8, stiffness=2e3, duration=1.0, height=CYL["height
     depth = (per_pad / law["stiffness"][0]) ** (2 / 3)
     q0 = 0.05 - CYL["radius"] - PAD_RADIUS + depth
     q_ep = q0 + per_pad / stiffness  # the joint spring's EP is past the contact
-    n = len(np.atleast_1d(ratio))
-    batch = Batch.build(model, np.repeat([[q_ep, q_ep]], 1, 0).repeat(1, 0),
-                        q_initial=[[q0, q0]], stiffness=stiffness, damping=20.0, ramp_steps=1,
-                        spring_mode="joint", rest_mode="kinematic")
+    batch = Batch.build(model, [[q_ep, q_ep]], q_initial=[[q0, q0]], stiffness=stiffness,
+                        damping=20.0, ramp_steps=1, spring_mode="joint", rest_mode="kinematic")
+    cylinder = Cylinder(**{**CYL, "height": height}, position=(0, 0, 0))
     traj = simulate(batch, duration=duration, dt=1e-3, record_every=10, precision="float64",
-                    cylinder=Cylinder(**{**CYL, "height": height}, position=(0, 0, 0)), hand_contact=contact)
-    assert n == 1
+                    cylinder=cylinder, hand_contact=contact, integrator=integrator)
     return traj, total
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
 @pytest.mark.parametrize("friction", [0.5, 1.0])
-def test_squeezed_cylinder_holds_when_mu_n_exceeds_mg(friction):
-    traj, total = squeeze(1.1, friction=friction)
+def test_squeezed_cylinder_holds_when_mu_n_exceeds_mg(friction, integrator):
+    traj, total = squeeze(1.1, friction=friction, integrator=integrator)
     z = traj.object_pose[0, :, 2]
     grip = traj.object_force[0].sum(axis=1)
     np.testing.assert_allclose(grip[1:], total, rtol=0.02)  # the squeeze is as planned
@@ -154,10 +154,12 @@ def test_squeezed_cylinder_holds_when_mu_n_exceeds_mg(friction):
     assert abs(z[-1] - z[len(z) // 2]) < 1e-5  # and no creep in the second half
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
 @pytest.mark.parametrize("friction", [0.5, 1.0])
-def test_squeezed_cylinder_slips_when_mu_n_is_below_mg(friction):
+def test_squeezed_cylinder_slips_when_mu_n_is_below_mg(friction, integrator):
     # a tall cylinder, so that the pads stay on its side while it slides 0.1 m
-    traj, total = squeeze(0.9, friction=friction, duration=0.5, height=0.6)
+    traj, total = squeeze(0.9, friction=friction, duration=0.5, height=0.6,
+                          integrator=integrator)
     z = traj.object_pose[0, :, 2]
     t = traj.t
     assert z[-1] < -0.05, z[-1]

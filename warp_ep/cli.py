@@ -304,7 +304,8 @@ def bench(models, batches, steps, device, workers, precision, integrator, repeat
 
 @main.command()
 @click.option("--out", default="outputs/figures", show_default=True)
-@click.option("--only", multiple=True, help="figure names to make (fig2, fig5_7, fig6, fig5_6_3d, fig8_9, fig10)")
+@click.option("--only", multiple=True,
+              help="figure names to make (fig2, fig5_7, fig6, fig5_6_3d, fig8_9, fig10)")
 def figures(out, only):
     """Regenerate the reproduced paper figures into OUT, with an index.md."""
     from .figures import make_figures

@@ -227,8 +227,10 @@ def _free_cylinders(meta: dict, traj, rows) -> list | None:
         bad = ~np.isfinite(p).all(axis=1)  # frames after a divergence: hold the last pose
         if bad.any():
             good = np.flatnonzero(~bad)
-            p[bad] = p[good[np.searchsorted(good, np.flatnonzero(bad), side="right") - 1]
-                       if good.size else 0]
+            if good.size:
+                p[bad] = p[good[np.searchsorted(good, np.flatnonzero(bad), side="right") - 1]]
+            else:
+                p[:] = (0, 0, 0, 0, 0, 0, 1)
         out.append([{"kind": "cylinder", "name": "cylinder", "center": (0.0, 0.0, 0.0),
                      "radius": float(cyl.get("radius", 0.02)),
                      "height": float(cyl.get("height", 0.12)), "axis": "Z",

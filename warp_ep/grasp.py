@@ -160,7 +160,8 @@ def grasp_pose(model: Model, radius: float, height: float, palm_gap: float,
                         (model.capsule_from[j], model.capsule_to[j])) - model.capsule_radius[j]
                     for j in thumb)
     top = TABLE_HEIGHT + height
-    return np.array([CYLINDER_X - (mcp_x - mcp_offset), CYLINDER_Y - (palm_surface_y + palm_gap + radius),
+    return np.array([CYLINDER_X - (mcp_x - mcp_offset),
+                     CYLINDER_Y - (palm_surface_y + palm_gap + radius),
                      top + THUMB_CLEARANCE - thumb_low])
 
 
