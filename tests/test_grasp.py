@@ -96,6 +96,6 @@ def test_grasp_sweep_task_groups_runs_by_shared_parameters():
     out = task.run(params, device="cpu", seed=0)
     assert set(out) == set(task.output_names())
     assert out["success"].tolist() == [1.0, 1.0, 0.0]
-    # the slower lift passes 10 cm earlier in its ramp, so it spends longer above it
+    # both hold 1.5 s at the top; the slower ramp also spends longer above 10 cm on the way
     assert out["held_time"][0] > out["held_time"][1] > 1.0
     assert out["status"].dtype == np.int8
