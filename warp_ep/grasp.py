@@ -262,8 +262,11 @@ class GraspRun:
 def run_grasp(params: dict | None = None, *, model: Model | str = "hand-grasp",
               dt: float = 5e-4, record_every: int = 20, device: str = "cpu",
               precision: str = "float32", workers: int = 1, duration: float | None = None,
-              table: Ground | None = None, progress: bool = False) -> GraspRun:
-    """Plan, simulate and score a batch of grasps (N from the longest parameter array)."""
+              table: Ground | None = None, hand_contact: HandContact | None = None,
+              progress: bool = False) -> GraspRun:
+    """Plan, simulate and score a batch of grasps (N from the longest parameter array).
+    ``hand_contact`` overrides the hand-cylinder contact law (its friction must then agree
+    with the ``friction`` parameter)."""
     model = get_model(model) if isinstance(model, str) else model
     if "finger_springs" not in model.meta:
         raise InputError("model", model.name, "grasping needs the hand-grasp model")
@@ -275,7 +278,10 @@ def run_grasp(params: dict | None = None, *, model: Model | str = "hand-grasp",
     if np.ptp(plan.values["friction"]) > 0:
         raise InputError("grasp.friction", plan.values["friction"].tolist(),
                          "must be one value per run (the contact law is shared)")
-    contact = HandContact(friction=friction)
+    contact = hand_contact or HandContact(friction=friction)
+    if contact.friction != friction:
+        raise InputError("hand_contact.friction", contact.friction,
+                         f"differs from the grasp parameter friction={friction}")
     duration = plan.duration if duration is None else duration
     traj = simulate(batch, duration=duration, dt=dt, record_every=record_every, device=device,
                     precision=precision, workers=workers, cylinder=plan.cylinder, table=table,
