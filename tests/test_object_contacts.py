@@ -168,3 +168,27 @@ def test_squeezed_cylinder_slips_when_mu_n_is_below_mg(friction, integrator):
     fit = np.polyfit(t[t > 0.1], z[t > 0.1], 2)
     expected = G - friction * total / CYL["mass"]
     np.testing.assert_allclose(-2 * fit[0], expected, rtol=0.1)
+
+
+def test_hand_and_cylinder_forces_are_equal_and_opposite():
+    """A pad sliding freely along x (no spring, no gravity) strikes a floating cylinder a
+    little off-centre: the x-momentum of pad + cylinder is the same before, during and after
+    the contact (the pad's slide only takes y and z forces), and the cylinder is set spinning
+    by the friction."""
+    b = ModelBuilder("striker", gravity=(0.0, 0.0, 0.0))
+    b.add_body("pad", -1, joint_type=PRISMATIC, axis=(1, 0, 0), pos=(-0.06, 0.012, 0.0),
+               mass=PAD_MASS, inertia=(1e-5,) * 3, limits=(-1, 1),
+               capsule=((0, 0, 0), (0, 0, 0), PAD_RADIUS))
+    b.add_spring("none", -1, (-2.0, 0.012, 0.0), 0, (0, 0, 0), 0.0, 0.0)
+    model = b.build(end_effector=("pad", (0, 0, 0)), check_springs=False)
+    batch = Batch.build(model, [[0.0]], q_initial=[[0.0]], qd_initial=[[0.5]], stiffness=0.0,
+                        damping=0.0, rest_mode="kinematic", spring_mode="joint")
+    traj = simulate(batch, duration=0.3, dt=1e-3, record_every=1, precision="float64",
+                    cylinder=Cylinder(**CYL, position=(0, 0, 0)),
+                    hand_contact=HandContact(friction=0.8))
+    momentum = PAD_MASS * traj.qd[0, :, 0] + CYL["mass"] * traj.object_velocity[0, :, 0]
+    np.testing.assert_allclose(momentum, PAD_MASS * 0.5, rtol=1e-10)
+    touched = traj.object_force[0, :, 0] > 0
+    assert touched.any() and not touched[-1]  # it struck and came off
+    assert traj.object_velocity[0, -1, 0] > 0.05  # the cylinder was pushed away ...
+    assert abs(traj.object_velocity[0, -1, 5]) > 0.01  # ... and spun about its axis
