@@ -90,3 +90,27 @@ def test_fig10_strobe_is_real(grasp_run):
     assert img[..., :3].std() > 0.05
     orange = (img[..., 0] > 0.6) & (img[..., 1] > 0.2) & (img[..., 1] < 0.55) & (img[..., 2] < 0.35)
     assert orange.sum() > 500  # the cylinders are drawn
+
+
+def test_render_draws_the_moving_cylinder(grasp_run, tmp_path):
+    """warp-ep render of a grasp run: the strobe has the cylinder at every snapshot, and the
+    movie moves it (frames at the start and while held differ where it is)."""
+    from PIL import Image
+
+    from warp_ep.render import render_run
+
+    out, _ = grasp_run
+    strobe_path, movie_path = render_run(out, tmp_path / "pics", fps=5, n_snapshots=4,
+                                         view="iso")
+    img = np.asarray(Image.open(strobe_path).convert("RGB"), dtype=float) / 255
+    brown = (img[..., 0] > 0.55) & (img[..., 2] < 0.45) & (img[..., 0] - img[..., 2] > 0.25)
+    assert brown.sum() > 500
+    gif = Image.open(movie_path)
+    frames = []
+    for k in (0, gif.n_frames // 2):
+        gif.seek(k)
+        frames.append(np.asarray(gif.convert("RGB"), dtype=float) / 255)
+    masks = [(f[..., 0] - f[..., 2] > 0.25) & (f[..., 2] < 0.45) for f in frames]
+    rows = [np.flatnonzero(m.any(axis=1)) for m in masks]
+    assert rows[0].size and rows[1].size
+    assert rows[1].mean() < rows[0].mean() - 10  # lifted: drawn higher up in the picture

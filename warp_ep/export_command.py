@@ -217,6 +217,8 @@ def export_run_usd(run_dir, out, *, select=None, top=None, by=None, fps=None):
 def _free_cylinders(meta: dict, traj, rows) -> list | None:
     """The grasped cylinder of each selected instance of a grasp run folder, as an obstacle
     whose time-sampled transform is its recorded pose (None for runs without one)."""
+    from .objects import pose_matrices
+
     pose = np.asarray(getattr(traj, "object_pose", np.zeros((0, 0, 7))), dtype=float)
     if pose.size == 0 or not np.isfinite(pose).any():
         return None
@@ -236,20 +238,6 @@ def _free_cylinders(meta: dict, traj, rows) -> list | None:
                      "height": float(cyl.get("height", 0.12)), "axis": "Z",
                      "color": (0.85, 0.45, 0.2), "transform": pose_matrices(p)}])
     return out
-
-
-def pose_matrices(pose: np.ndarray) -> np.ndarray:
-    """(F, 4, 4) column-vector transforms of poses (F, 7): position and quaternion x, y, z, w."""
-    x, y, z, w = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
-    T = np.zeros((len(pose), 4, 4))
-    T[:, 0] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-                        pose[:, 0]], -1)
-    T[:, 1] = np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-                        pose[:, 1]], -1)
-    T[:, 2] = np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
-                        pose[:, 2]], -1)
-    T[:, 3, 3] = 1.0
-    return T
 
 
 def _export_sweep_usd(store, path, *, select, top, by, fps, t0):

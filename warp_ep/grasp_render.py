@@ -8,17 +8,12 @@ from pathlib import Path
 import numpy as np
 
 from .models import Model
+from .objects import quat_axis
 
 PHASE_SNAPSHOTS = (("reach", 0.0), ("close", 0.0), ("lift", 0.0), ("hold", 0.5),
                    ("release", 0.9))  # (phase, seconds after it starts)
 SPACING = -0.32  # m between snapshots along x (seen from +y, -x runs to the right)
 VIEW = (0.35, 1.0, 0.55)  # from the palm side (+y), a little from above and the right
-
-
-def quat_axis(quat: np.ndarray) -> np.ndarray:
-    """The body z axis (the cylinder's axis) of quaternions (..., 4) x, y, z, w."""
-    x, y, z, w = np.moveaxis(np.asarray(quat, dtype=float), -1, 0)
-    return np.stack([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)], -1)
 
 
 def snapshot_frames(t: np.ndarray, phase_start: dict) -> np.ndarray:

@@ -133,6 +133,26 @@ def default_table(height: float = 0.0, friction: float = 0.6) -> Ground:
                   tangential_stiffness=2e3, tangential_damping=10.0)
 
 
+def pose_matrices(pose: np.ndarray) -> np.ndarray:
+    """(F, 4, 4) column-vector transforms of poses (F, 7): position and quaternion x, y, z, w."""
+    x, y, z, w = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
+    T = np.zeros((len(pose), 4, 4))
+    T[:, 0] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+                        pose[:, 0]], -1)
+    T[:, 1] = np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+                        pose[:, 1]], -1)
+    T[:, 2] = np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
+                        pose[:, 2]], -1)
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def quat_axis(quat: np.ndarray) -> np.ndarray:
+    """The body z axis (a cylinder's axis) of quaternions (..., 4) x, y, z, w."""
+    x, y, z, w = np.moveaxis(np.asarray(quat, dtype=float), -1, 0)
+    return np.stack([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)], -1)
+
+
 RIM_POINTS = 8  # contact points on each rim of the cylinder against the table
 
 

@@ -196,14 +196,17 @@ def strobe(model: Model, q_frames, path, *, obstacles=(), view="side", spacing=N
 
 def movie(model: Model, t, q, path, *, fps=30, obstacles=(), view="side", trail=None,
           targets=None, ground=True, ground_z=None, title=None, window_size=(768, 576),
-          resolution=20) -> dict:
+          resolution=20, moving=()) -> dict:
     """Write a movie of the trajectory ``q`` (F, n) at times ``t`` (F,) to ``path`` (.gif/.mp4).
 
     The movie plays in real time: frame ``k`` shows the posture at ``t[0] + k / fps``, linearly
     interpolated between recorded frames, for ``k = 0 .. floor((t[-1] - t[0]) * fps)``; each
     frame prints its time ``t = ... s`` (so no two GIF frames are identical and merged). The
     camera is fixed and frames the whole motion. ``trail`` (F, 3), given with the frames of ``t``,
-    is drawn up to the current time. MP4 needs the ``imageio-ffmpeg`` package.
+    is drawn up to the current time. ``moving``: free bodies (the grasped cylinder) as dicts
+    ``{"kind": "cylinder", "radius", "height", "transform": (F, 4, 4)}`` (its pose at the
+    frames of ``t``, column-vector convention; the nearest recorded frame is shown). MP4 needs
+    the ``imageio-ffmpeg`` package.
 
     Returns ``{"path", "n_frames", "fps", "seconds"}``.
     """
@@ -226,6 +229,7 @@ def movie(model: Model, t, q, path, *, fps=30, obstacles=(), view="side", trail=
         trail_pts = _check_array("trail", trail, (t.shape[0], 3), finite=False)
     target_pts = None if targets is None else _check_points("targets", targets)
     obs = [_check_obstacle(i, o) for i, o in enumerate(_as_list("obstacles", obstacles))]
+    bodies = [_check_moving(i, o, t.shape[0]) for i, o in enumerate(_as_list("moving", moving))]
     width, height = _check_window(window_size)
     if path.suffix == ".mp4":
         width, height = 16 * max(1, round(width / 16)), 16 * max(1, round(height / 16))
@@ -239,7 +243,8 @@ def movie(model: Model, t, q, path, *, fps=30, obstacles=(), view="side", trail=
     geom = _CapsuleSet(model, resolution)
     rot, pos = body_transforms(model, qf)
     all_pts = geom.world_points(rot, pos).reshape(-1, 3)
-    cloud = [all_pts] + [_obstacle_corners(o) for o in obs]
+    cloud = [all_pts] + [_obstacle_corners(o) for o in obs] \
+        + [o["transform"][:, :3, 3] for o in bodies]
     if trail_pts is not None:
         cloud.append(trail_pts[np.all(np.isfinite(trail_pts), axis=1)])
     if target_pts is not None:
@@ -269,9 +274,17 @@ def movie(model: Model, t, q, path, *, fps=30, obstacles=(), view="side", trail=
         if title:
             plotter.add_text(str(title), position="upper_edge", font_size=12, color="black")
         clock = plotter.add_text("", position="lower_left", font_size=11, color="black")
+        actors = [plotter.add_mesh(pv.Cylinder(center=(0, 0, 0), direction=(0, 0, 1),
+                                               radius=o["radius"], height=o["height"],
+                                               resolution=48),
+                                   color=OBSTACLE_COLOR, smooth_shading=True, reset_camera=False,
+                                   render=False) for o in bodies]
+        source = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
         trail_actor = None
         for f in range(n_frames):
             geom.update(mesh, rot[f], pos[f], front)
+            for actor, o in zip(actors, bodies):
+                actor.user_matrix = o["transform"][source[f]]
             clock.SetText(0, f"t = {times[f]:.2f} s")  # corner 0: lower left
             if trail_pts is not None:
                 if trail_actor is not None:
@@ -338,14 +351,36 @@ def render_run(run_dir, out_dir, *, instance=0, movie_format="gif", make_movie=T
     label += f", final error {1000 * err:.3g} mm)" if isinstance(err, (int, float)) else ")"
 
     frames = pick_frames(model, q, n_snapshots)
-    written = [strobe(model, q[frames], out / f"strobe_{instance:04d}.png", obstacles=obstacles,
-                      view=view, title=label, times=t[frames], trail=hand, targets=targets)]
+    cylinder = _run_cylinder(inst, traj, instance, last)
+    snapshot_obstacles = list(obstacles)
+    moving = []
+    if cylinder is not None:  # a grasp run: the free cylinder at each snapshot, and moving
+        from .objects import pose_matrices, quat_axis
+
+        pose = cylinder.pop("pose")
+        for f in frames:
+            snapshot_obstacles.append({"kind": "cylinder", "center": pose[f, :3],
+                                       "direction": quat_axis(pose[f, 3:]), **cylinder})
+        moving = [{"kind": "cylinder", "transform": pose_matrices(pose), **cylinder}]
+    written = [strobe(model, q[frames], out / f"strobe_{instance:04d}.png",
+                      obstacles=snapshot_obstacles, view=view, title=label, times=t[frames],
+                      trail=hand, targets=targets)]
     if make_movie:
         info = movie(model, t, q, out / f"movie_{instance:04d}.{str(movie_format).lstrip('.')}",
                      fps=fps, obstacles=obstacles, view=view, trail=hand, targets=targets,
-                     title=label)
+                     title=label, moving=moving)
         written.append(info["path"])
     return written
+
+
+def _run_cylinder(inst: dict, traj, instance: int, last: int) -> dict | None:
+    """radius, height and recorded pose (frames 0..last) of a grasp run's free cylinder."""
+    pose = np.asarray(getattr(traj, "object_pose", np.zeros((0, 0, 7))), dtype=float)
+    if pose.size == 0 or not np.all(np.isfinite(pose[instance, : last + 1])):
+        return None
+    cyl = inst.get("cylinder") or {}
+    return {"radius": float(cyl.get("radius", 0.02)), "height": float(cyl.get("height", 0.12)),
+            "pose": pose[instance, : last + 1]}
 
 
 def pick_frames(model: Model, q, k: int, *, mode="path") -> np.ndarray:
@@ -921,6 +956,19 @@ def _check_obstacle(k: int, o) -> dict:
                 raise InputError(f"{field}.direction", o["direction"], "must be non-zero")
             out["direction"] = d / np.linalg.norm(d)
     return out
+
+
+def _check_moving(k: int, o, n_frames: int) -> dict:
+    field = f"moving[{k}]"
+    if not isinstance(o, dict) or o.get("kind") != "cylinder":
+        raise InputError(f"{field}.kind", None if not isinstance(o, dict) else o.get("kind"),
+                         "only 'cylinder' is supported")
+    tr = np.asarray(o.get("transform"), dtype=float)
+    if tr.shape != (n_frames, 4, 4) or not np.all(np.isfinite(tr)):
+        raise InputError(f"{field}.transform", tr.shape,
+                         f"must be ({n_frames}, 4, 4) finite, one per frame of t")
+    return {"kind": "cylinder", "radius": _positive_float(f"{field}.radius", o.get("radius")),
+            "height": _positive_float(f"{field}.height", o.get("height")), "transform": tr}
 
 
 def _vec3(field: str, value, positive: bool = False) -> np.ndarray:

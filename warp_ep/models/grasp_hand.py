@@ -85,6 +85,7 @@ def build_grasp_hand(height: float = 1.75, mass: float = 70.0, sex: str = "male"
         description="The 14-DOF hand of Gu & Ballard Fig. 4 on a wrist hinge carried by three "
                     "spring-driven slides (grasping)",
         meta={"height_m": height, "mass_kg": mass, "sex": sex, "hand_length_m": geom.length,
+              "ground_z": 0.0,  # the table top of the grasp task (warp_ep.grasp)
               "hand_mass_kg": geom.mass, "hand_in_world": HAND_IN_WORLD.tolist(),
               "finger_stiffness_scale": finger_stiffness_scale,
               "finger_damping_scale": finger_damping_scale,
