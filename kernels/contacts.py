@@ -12,6 +12,10 @@ penetration ``delta = r - (n . c - d)``, rate ``ddelta = -n . v``, contact point
   point, so that below the cone a body truly sticks (no creep) and above it slides with
   Coulomb friction ``mu f_n``. ``|f_t| <= mu f_n`` always.
 
+Each sphere's ``k``, ``k_t`` and ``b_t`` are multiplied by its ``sphere_scale`` (1 for feet;
+``m_body / reference_mass`` for spheres on light bodies such as 3-4 g fingertips, on which the
+shared constants are unstable: see ``warp_ep.batch.Ground``).
+
 Forces act at ``p`` as external spatial forces on the body (``J^T f``). Anchors are state,
 updated once per time step (at the step's first force evaluation).
 """
@@ -40,6 +44,7 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
         anchor: wp.array2d(dtype=vec3)  # [instance, sphere] anchored contact point
         anchored: wp.array2d(dtype=wp.int32)  # 1 while the sphere touches the ground
         normal_force: wp.array2d(dtype=scalar)  # [instance, sphere] last f_n, N
+        sphere_scale: wp.array(dtype=scalar)  # [sphere] factor on k, k_t, b_t (light bodies)
         obj: ObjectContact  # the free cylinder and its contacts (kernels/object_contacts.py)
 
     @wp.func
@@ -48,13 +53,15 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
         body = m.contact_body[k]
         centre = kin.world_point(i, body, m.contact_point[k], s)
         radius = m.contact_radius[k]
+        scale = c.sphere_scale[k]
+        k_t = c.tangential_stiffness * scale
         delta = radius - (wp.dot(c.normal, centre) - c.offset)
         point = centre - radius * c.normal
         force = vec3()
         normal_force = scalar(0.0)
         if delta > scalar(0.0):
             v = sp.point_velocity(s.vel[i, body], point)
-            normal_force = wp.max(c.stiffness * delta * wp.sqrt(delta)
+            normal_force = wp.max(scale * c.stiffness * delta * wp.sqrt(delta)
                                   * (scalar(1.0) - c.damping * wp.dot(c.normal, v)),
                                   scalar(0.0))
             if update != 0 and c.anchored[i, k] == 0:
@@ -63,18 +70,17 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
             stretch = point - c.anchor[i, k]
             stretch = stretch - wp.dot(c.normal, stretch) * c.normal
             v_t = v - wp.dot(c.normal, v) * c.normal
-            tangential = -c.tangential_stiffness * stretch - c.tangential_damping * v_t
+            tangential = -k_t * stretch - scale * c.tangential_damping * v_t
             limit = c.friction * normal_force
             size = wp.length(tangential)
             if size > limit:
                 tangential = tangential * (limit / size)
                 if update != 0:
                     # slide the anchor so the spring alone sits on the cone, behind the point
-                    elastic = -c.tangential_stiffness * stretch
+                    elastic = -k_t * stretch
                     e_size = wp.length(elastic)
                     if e_size > limit:
-                        c.anchor[i, k] = point + elastic * (limit / (e_size
-                                                                     * c.tangential_stiffness))
+                        c.anchor[i, k] = point + elastic * (limit / (e_size * k_t))
             force = normal_force * c.normal + tangential
         elif update != 0:
             c.anchored[i, k] = 0

@@ -105,3 +105,30 @@ def test_friction_never_leaves_the_cone():
     sliding = (t > 0.05) & (v > 0.3)
     decel = -np.polyfit(t[sliding], v[sliding], 1)[0]
     assert abs(decel - mu * G) < 0.05 * mu * G, decel
+
+
+def test_light_fingertip_sphere_rests_on_the_ground_at_1ms():
+    """A 4 g fingertip-sized ball (the humanoid's distal phalanges weigh 3-4 g): with the
+    ground's constants scaled to its mass (Ground.reference_mass, the default) it lands and
+    rests at dt = 1 ms; with the foot-sized constants unscaled it is launched."""
+    model = dropped_sphere(radius=0.008, mass=0.004)
+    scaled = simulate(free_batch(model, [0.05]), duration=1.0, dt=1e-3, ground=Ground(),
+                      precision="float64")
+    assert scaled.status[0] == 1  # settled
+    penetration = 0.008 - scaled.q[0, -1, 0]
+    assert 0 < penetration < 1e-3, penetration
+    np.testing.assert_allclose(scaled.contact_force[0, -1, 0], 0.004 * G, rtol=1e-3)
+    unscaled = simulate(free_batch(model, [0.05]), duration=1.0, dt=1e-3,
+                        ground=Ground(reference_mass=0.0), precision="float64")
+    assert np.nanmax(unscaled.q[0, :, 0]) > 1.0  # thrown far above its drop height
+
+
+def test_sphere_scale_leaves_feet_alone():
+    from warp_ep.models import get_model
+
+    model = get_model("humanoid")
+    scale = dict(zip(model.contact_names, Ground().sphere_scale(model)))
+    assert scale["r_heel"] == scale["l_toe"] == 1.0
+    assert 0.005 < scale["r_index_tip"] < 0.01
+    with pytest.raises(Exception, match="reference_mass"):
+        Ground(reference_mass=-1.0)

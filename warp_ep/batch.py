@@ -43,13 +43,24 @@ class Ground:
     friction: float = 0.9
     tangential_stiffness: float = 2e4
     tangential_damping: float = 200.0
+    #: spheres on bodies lighter than this (kg) get stiffness, stiction spring and damper
+    #: scaled by m_body / reference_mass: the constants above suit feet (about 1 kg) and
+    #: launch a 4 g fingertip even at dt = 0.5 ms. 0 switches the scaling off.
+    reference_mass: float = 0.5
+
+    def sphere_scale(self, model: Model) -> np.ndarray:
+        """Per contact sphere of ``model``: the factor on its contact constants."""
+        mass = model.body_mass[model.contact_body] if model.n_contacts else np.zeros(0)
+        if self.reference_mass <= 0:
+            return np.ones(model.n_contacts)
+        return np.minimum(1.0, np.maximum(mass, 1e-6) / self.reference_mass)
 
     def __post_init__(self):
         n = np.asarray(self.normal, dtype=float)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
             raise InputError("ground.normal", self.normal, "must be a non-zero 3-vector")
         for name in ("stiffness", "damping", "friction", "tangential_stiffness",
-                     "tangential_damping"):
+                     "tangential_damping", "reference_mass"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise InputError(f"ground.{name}", value, "must be finite and >= 0")
@@ -302,7 +313,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
     body, obj = object_structs(precision, model, N, device, cylinder, table, hand_contact)
-    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj)
+    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj,
+                                   None if ground is None else ground.sphere_scale(model))
     gait = batch.gait_arrays()
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, arr(gait[name], wp.int32))

@@ -130,10 +130,11 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
 
 
 def contact_params(precision: str, ground, rows: int, n_contacts: int, device: str,
-                   obj=None):
+                   obj=None, sphere_scale=None):
     """The kernels' Contact struct from a :class:`warp_ep.batch.Ground` (None: no contact),
     with fresh stiction anchors for ``rows`` instances; ``obj`` the ObjectContact struct of
-    the free cylinder (None: none, see :func:`warp_ep.objects.object_structs`)."""
+    the free cylinder (None: none, see :func:`warp_ep.objects.object_structs`);
+    ``sphere_scale`` (n_contacts,) the per-sphere factor on the contact constants (None: 1)."""
     wp, K = warp(), kernels(precision)
     T = K.types
     c = K.contacts.Contact()
@@ -149,6 +150,8 @@ def contact_params(precision: str, ground, rows: int, n_contacts: int, device: s
     c.anchor = wp.zeros(shape, dtype=T.vec3, device=device)
     c.anchored = wp.zeros(shape, dtype=wp.int32, device=device)
     c.normal_force = wp.zeros(shape, dtype=T.scalar, device=device)
+    scale = np.ones(n_contacts) if sphere_scale is None else np.asarray(sphere_scale, float)
+    c.sphere_scale = to_device(scale, T.scalar, device)
     if obj is None:
         from .objects import object_structs
 
