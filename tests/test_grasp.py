@@ -99,3 +99,13 @@ def test_grasp_sweep_task_groups_runs_by_shared_parameters():
     # both hold 1.5 s at the top; the slower ramp also spends longer above 10 cm on the way
     assert out["held_time"][0] > out["held_time"][1] > 1.0
     assert out["status"].dtype == np.int8
+
+
+def test_grasp_search_spec_is_valid():
+    """sweeps/grasp_search.toml (the search of docs/grasping.md) parses against the task."""
+    from pathlib import Path
+
+    from warp_ep.sweep.spec import load_spec
+
+    spec = load_spec(Path(__file__).parents[1] / "sweeps" / "grasp_search.toml")
+    assert spec.task == "grasp" and spec.n_instances == 192
