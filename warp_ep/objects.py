@@ -196,6 +196,8 @@ def object_structs(precision: str, model: Model, n: int, device: str,
         laws = {k: np.zeros(0) for k in ("stiffness", "damping", "friction",
                                          "tangential_stiffness", "tangential_damping")}
     else:
+        # one law per capsule for the whole batch, from its lightest cylinder (the reduced
+        # mass is set by the 3-20 g phalanges; only the palm's changes, by < 20 % over 0.3-0.5 kg)
         laws = hc.laws(model, float(np.min(values["mass"])))
     c.shape_body = sim.to_device(shapes["body"], wp.int32, device)
     c.shape_from = sim.to_device(shapes["from"], T.vec3, device)
