@@ -215,9 +215,8 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         return vec3(r * wp.cos(angle), r * wp.sin(angle), z)
 
     @wp.func
-    def apply_table(c: ObjectContact, i: int):
+    def apply_table(c: ObjectContact, b: FreeBody, i: int):
         """Add the table's force at every rim point to the cylinder's wrench (one per step)."""
-        b = c.body
         n = c.table_normal
         total = scalar(0.0)
         for j in range(2 * c.n_rim):
@@ -239,13 +238,14 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         c.table_force[i] = total
 
     @wp.func
-    def step_object(c: ObjectContact, i: int, gravity: vec3, dt: scalar):
-        """The table's forces, then one Newton-Euler step of the cylinder (the hand's forces
-        were accumulated by the step's first force evaluation)."""
-        if c.enabled != 0:
+    def step_object(c: ObjectContact, b: FreeBody, i: int, gravity: vec3, dt: scalar):
+        """The table's forces, then one Newton-Euler step of the cylinder ``b`` (State.body,
+        the same arrays as ``c.body``; the hand's forces were accumulated by the step's first
+        force evaluation)."""
+        if b.enabled != 0:
             if c.table_enabled != 0:
-                apply_table(c, i)
-            fb.integrate(c.body, i, gravity, dt)
+                apply_table(c, b, i)
+            fb.integrate(b, i, gravity, dt)
 
     @wp.func
     def grip_force(c: ObjectContact, i: int):

@@ -72,7 +72,9 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
         status: wp.array(dtype=wp.int32)
         push_left: wp.array(dtype=wp.int32)  # steps left of the push in force
         push_fired: wp.array(dtype=wp.int32)  # 1 once the current EP's push has fired
-        body: FreeBody  # the free cylinder (enabled = 0: none); Params.contact.obj.body aliases it
+        # the free cylinder (enabled = 0: none). Params.contact.obj.body holds the same arrays,
+        # so that the hand's contact forces (inside forward_dynamics) can reach it
+        body: FreeBody
 
     @wp.struct
     class Recorder:
@@ -190,10 +192,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
         return bad
 
     @wp.func
-    def object_finite(p: Params, i: int):
+    def object_finite(x: State, i: int):
         ok = bool(True)
-        if p.contact.obj.enabled != 0:
-            ok = fb.is_finite(p.contact.obj.body, i)
+        if x.body.enabled != 0:
+            ok = fb.is_finite(x.body, i)
         return ok
 
     @wp.func
@@ -247,15 +249,15 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
             for k in range(m.n_contacts):
                 r.contact_force[i, frame, k] = p.contact.normal_force[i, k]
         obj = p.contact.obj
-        if obj.enabled != 0:
-            pos = obj.body.pos[i]
-            rot = obj.body.rot[i]
+        if x.body.enabled != 0:
+            pos = x.body.pos[i]
+            rot = x.body.rot[i]
             for c in range(3):
                 r.object_pose[i, frame, c] = pos[c]
             for c in range(4):
                 r.object_pose[i, frame, 3 + c] = rot[c]
-            vel = obj.body.vel[i]
-            omega = obj.body.omega[i]
+            vel = x.body.vel[i]
+            omega = x.body.omega[i]
             for c in range(3):
                 r.object_velocity[i, frame, c] = vel[c]
                 r.object_velocity[i, frame, 3 + c] = omega[c]
@@ -281,10 +283,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
                 rk4_step(m, p, x, w, s, i)
             else:
                 euler_step(m, p, x, w, s, i)
-            objc.step_object(p.contact.obj, i, m.gravity, p.dt)
+            objc.step_object(p.contact.obj, x.body, i, m.gravity, p.dt)
             x.step[i] = x.step[i] + 1
             x.ramp_step[i] = x.ramp_step[i] + 1
-            if is_diverged(m, p, x, i) or not object_finite(p, i):
+            if is_diverged(m, p, x, i) or not object_finite(x, i):
                 x.status[i] = DIVERGED
                 return
             if has_fallen(p, s, i):
