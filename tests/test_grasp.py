@@ -109,3 +109,13 @@ def test_grasp_search_spec_is_valid():
 
     spec = load_spec(Path(__file__).parents[1] / "sweeps" / "grasp_search.toml")
     assert spec.task == "grasp" and spec.n_instances == 192
+
+
+def test_grasps_split_over_worker_processes_match_one_process(model):
+    """workers=2 splits the batch (and its per-instance cylinders) over two processes; the
+    instances never interact, so the results are those of one process."""
+    params = {"mass": [0.3, 0.5, 0.4], "finger_k_scale": [4.0, 8.0, 6.0]}
+    one = run_grasp(params, model=model, duration=1.5)
+    two = run_grasp(params, model=model, duration=1.5, workers=2)
+    np.testing.assert_array_equal(one.trajectory.object_pose, two.trajectory.object_pose)
+    np.testing.assert_array_equal(one.trajectory.q, two.trajectory.q)

@@ -129,7 +129,7 @@ def squeeze(ratio, friction=0.8, stiffness=2e3, duration=1.0, height=CYL["height
     starting at its static penetration (so the force is there from t = 0)."""
     model = pads_model()
     contact = HandContact(friction=friction)
-    law = contact.laws(model, CYL["mass"])
+    law = contact.laws(model)
     total = ratio * CYL["mass"] * G / friction
     per_pad = 0.5 * total
     depth = (per_pad / law["stiffness"][0]) ** (2 / 3)

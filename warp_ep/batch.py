@@ -406,7 +406,13 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
     N = len(batch)
     workers = min(workers, N)
     bounds = np.linspace(0, N, workers + 1).astype(int)
-    parts = [(batch.select(slice(bounds[k], bounds[k + 1])), kwargs) for k in range(workers)]
+    parts = []
+    for k in range(workers):
+        part = slice(bounds[k], bounds[k + 1])
+        args = dict(kwargs)
+        if args.get("cylinder") is not None:  # per-instance cylinders go with their instances
+            args["cylinder"] = args["cylinder"].select(part, N)
+        parts.append((batch.select(part), args))
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         results = list(pool.map(_simulate_chunk, parts))

@@ -10,7 +10,8 @@ Why per-capsule laws: the distal phalanges weigh 3-4 g, and a contact spring tha
 0.3 kg palm (or the 0.4 kg cylinder on the table) makes such a light body's explicit integration
 unstable at dt = 1 ms (the ground stiction spring of kernels/contacts.py did diverge there).
 Each capsule's springs are therefore set from a target frequency with the reduced mass
-``m = m_body m_cyl / (m_body + m_cyl)`` of the pair: the normal spring's linearised stiffness
+``m = m_body m_obj / (m_body + m_obj)`` of the pair (``m_obj`` a fixed nominal 0.4 kg, so that
+no instance's law depends on the rest of its batch): the normal spring's linearised stiffness
 at the reference penetration ``delta_ref`` is ``m omega_n^2`` (Hunt-Crossley
 ``k = m omega_n^2 / (1.5 sqrt(delta_ref))``, damping ``c_d = 3 zeta_n / (omega_n delta_ref)``,
 which is ``zeta_n`` of critical there), the stiction spring ``k_t = m omega_t^2`` with
@@ -74,6 +75,10 @@ class Cylinder:
                                  f"cannot be broadcast to {shape}") from None
         return out
 
+    def select(self, index, n: int) -> "Cylinder":
+        """The cylinders of instances ``index`` of a batch of ``n``."""
+        return Cylinder(**{k: v[index] for k, v in self.per_instance(n).items()})
+
     def inertia(self) -> np.ndarray:
         """Principal moments (Ix, Iy, Iz) about the centre of mass, per instance (N, 3)."""
         m, r, h = (np.atleast_1d(np.asarray(getattr(self, k), dtype=float))
@@ -92,13 +97,16 @@ class HandContact:
     damping_ratio: float = 0.5
     tangential_frequency_hz: float = 60.0
     tangential_damping_ratio: float = 0.7
+    #: the object mass (kg) the reduced masses are taken with: a fixed nominal value, so that
+    #: an instance's contact law does not depend on the other cylinders of its batch
+    object_mass: float = 0.4
 
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
             if not (np.isfinite(value) and value >= 0):
                 raise InputError(f"hand_contact.{f.name}", value, "must be finite and >= 0")
-        for name in ("frequency_hz", "reference_penetration"):
+        for name in ("frequency_hz", "reference_penetration", "object_mass"):
             if not getattr(self, name) > 0:
                 raise InputError(f"hand_contact.{name}", getattr(self, name), "must be > 0")
 
@@ -109,11 +117,11 @@ class HandContact:
                 "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
                 "names": [model.body_names[b] for b in bodies]}
 
-    def laws(self, model: Model, cylinder_mass: float) -> dict:
-        """Per-capsule contact constants against a cylinder of ``cylinder_mass`` kg."""
+    def laws(self, model: Model) -> dict:
+        """Per-capsule contact constants (against an object of ``object_mass``)."""
         bodies = self.shapes(model)["body"]
         m_body = np.maximum(model.body_mass[bodies], 1e-4)
-        m = m_body * cylinder_mass / (m_body + cylinder_mass)
+        m = m_body * self.object_mass / (m_body + self.object_mass)
         w_n = 2 * np.pi * self.frequency_hz
         w_t = 2 * np.pi * self.tangential_frequency_hz
         d_ref = self.reference_penetration
@@ -196,9 +204,7 @@ def object_structs(precision: str, model: Model, n: int, device: str,
         laws = {k: np.zeros(0) for k in ("stiffness", "damping", "friction",
                                          "tangential_stiffness", "tangential_damping")}
     else:
-        # one law per capsule for the whole batch, from its lightest cylinder (the reduced
-        # mass is set by the 3-20 g phalanges; only the palm's changes, by < 20 % over 0.3-0.5 kg)
-        laws = hc.laws(model, float(np.min(values["mass"])))
+        laws = hc.laws(model)
     c.shape_body = sim.to_device(shapes["body"], wp.int32, device)
     c.shape_from = sim.to_device(shapes["from"], T.vec3, device)
     c.shape_to = sim.to_device(shapes["to"], T.vec3, device)
