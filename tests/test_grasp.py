@@ -119,3 +119,25 @@ def test_grasps_split_over_worker_processes_match_one_process(model):
     two = run_grasp(params, model=model, duration=1.5, workers=2)
     np.testing.assert_array_equal(one.trajectory.object_pose, two.trajectory.object_pose)
     np.testing.assert_array_equal(one.trajectory.q, two.trajectory.q)
+
+
+def test_hand_grasp_matches_mujoco_rk4_without_contact(model):
+    """The grasping hand (wrist slides + hand) is an ordinary tree: with random EPs and no
+    contact it follows its exported MJCF in MuJoCo (RK4, 1 s) to 1e-5."""
+    pytest.importorskip("mujoco")
+    from test_humanoid_model import _random_eps, without_contacts
+
+    from warp_ep import mujoco_ref
+    from warp_ep.batch import Batch, rest_lengths, simulate
+
+    bare = without_contacts(model)
+    ep, K, B, T = _random_eps(bare, 3, seed=4)
+    batch = Batch.build(bare, ep, stiffness=K, damping=B, ramp_steps=T)
+    ours = simulate(batch, duration=1.0, dt=1e-3, integrator="rk4", precision="float64",
+                    record_every=10)
+    ref = mujoco_ref.simulate(bare, batch.q_initial, batch.qd_initial, K, B,
+                              rest_lengths(bare, batch.q_initial, K), rest_lengths(bare, ep, K),
+                              T, steps=1000, dt=1e-3, integrator="RK4", record_every=10)
+    assert np.abs(ref["q"][:, -1] - ref["q"][:, 0]).max() > 0.3  # it really moved
+    err = np.abs(ours.q - ref["q"]).max()
+    assert err < 1e-5, err
