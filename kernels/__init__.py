@@ -5,9 +5,10 @@ source serves both precisions: every module is a factory taking the scalar type,
 :func:`get_kernels` assembles and caches one namespace per precision.
 
 Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
-(Eq. 4-6), ``contacts`` (ground), ``free_body`` (the grasped cylinder,
-Newton-Euler), ``object_contacts`` (hand-cylinder, cylinder-table), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
-(EP schedule and ramp, Eq. 8, integrators, recorder), ``planning`` (Eq. 1-3).
+(Eq. 4-6), ``contacts`` (ground), ``free_body`` (the grasped cylinder, Newton-Euler),
+``object_contacts`` (hand-cylinder, cylinder-table), ``dynamics`` (ABA, Eq. 7), ``statics``
+(rest lengths, gravity), ``step`` (EP schedule and ramp, Eq. 8, integrators, recorder),
+``planning`` (Eq. 1-3).
 """
 
 

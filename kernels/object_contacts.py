@@ -11,7 +11,7 @@ Both use the law of the ground contact (kernels/contacts.py), between two moving
 
 Hand shapes are capsules (a segment on a hand body plus a radius; a sphere has both ends
 equal), each with its own contact law (the fingertips are 3-4 g bodies and need softer
-springs than the palm at dt = 1 ms: see ``warp_ep.grasp_contact``). A capsule meets the
+springs than the palm: see ``warp_ep.objects.HandContact``). A capsule meets the
 cylinder at the point of its segment nearest the cylinder's axis segment (Ericson's
 segment-segment closest points), tested as a sphere of the capsule's radius against the solid
 cylinder (side, cap or rim edge, exact). Both bodies receive equal and opposite forces at the
