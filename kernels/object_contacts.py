@@ -51,6 +51,7 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         anchor: wp.array2d(dtype=vec3)  # [instance, shape] anchor, cylinder frame
         anchored: wp.array2d(dtype=wp.int32)
         normal_force: wp.array2d(dtype=scalar)  # [instance, shape] last f_n on the cylinder, N
+        hand_force: wp.array(dtype=vec3)  # [instance] the hand's total force on it (last), N
         table_enabled: int
         table_normal: vec3
         table_offset: scalar
@@ -195,13 +196,17 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         """Add every hand shape's cylinder force to s.f_ext; at ``update``, the opposite force
         to the cylinder's wrench of this step (needs kinematics and body velocities)."""
         if c.enabled != 0:
+            total = vec3()
             for k in range(c.n_shapes):
                 f_n, force, point = shape_force(m, i, k, c, update, s)
                 if f_n > scalar(0.0):
                     body = c.shape_body[k]
                     s.f_ext[i, body] = s.f_ext[i, body] + sp.force_at(point, force)
+                    total = total - force
                     if update != 0:
                         fb.add_force(c.body, i, point, -force)
+            if update != 0:
+                c.hand_force[i] = total
 
     @wp.func
     def rim_point(b: FreeBody, i: int, j: int, n_rim: int):

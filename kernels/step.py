@@ -88,6 +88,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
         object_pose: wp.array3d(dtype=scalar)  # [instance, frame, 7] cylinder x, y, z, quat xyzw
         object_velocity: wp.array3d(dtype=scalar)  # [instance, frame, 6] its v, omega (world)
         object_force: wp.array3d(dtype=scalar)  # [instance, frame, hand shape] f_n on it, N
+        hand_force: wp.array3d(dtype=scalar)  # [instance, frame, 3] the hand's total force on it
         table_force: wp.array2d(dtype=scalar)  # [instance, frame] table normal force, N
 
     @wp.struct
@@ -263,6 +264,9 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc):
                 r.object_velocity[i, frame, 3 + c] = omega[c]
             for k in range(obj.n_shapes):
                 r.object_force[i, frame, k] = obj.normal_force[i, k]
+            hand = obj.hand_force[i]
+            for c in range(3):
+                r.hand_force[i, frame, c] = hand[c]
             r.table_force[i, frame] = obj.table_force[i]
 
     @T.kernel("step")

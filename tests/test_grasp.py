@@ -31,6 +31,12 @@ def test_grasp_lifts_holds_and_releases_a_cylinder(model):
     hold = (t >= ps["hold"]) & (t < ps["release"])
     assert np.nanmax(run.trajectory.table_force[:, hold]) == 0.0
     assert (s["hold_grip"] > np.array([0.3, 0.5]) * 9.81).all()
+    # while it hangs still in the hand, the hand's contact forces carry exactly its weight
+    # (friction, the tangential part, does it: the normal forces point sideways)
+    still = hold & (t >= ps["hold"] + 0.5)
+    hand = run.trajectory.hand_force[:, still].mean(axis=1)
+    np.testing.assert_allclose(hand[:, 2], np.array([0.3, 0.5]) * 9.81, rtol=0.01)
+    assert np.abs(hand[:, :2]).max() < 0.05
     # after the release it is back on the table (tipped over, maybe still rocking), which on
     # average carries its weight
     last = t >= t[-1] - 0.3

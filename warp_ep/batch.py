@@ -347,6 +347,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                               device=device)
     r.object_pose = wp.full((N, n_frames, 7), nan, dtype=T.scalar, device=device)
     r.object_velocity = wp.full((N, n_frames, 6), nan, dtype=T.scalar, device=device)
+    r.hand_force = wp.full((N, n_frames, 3), nan, dtype=T.scalar, device=device)
     r.object_force = wp.full((N, n_frames, obj.n_shapes), nan, dtype=T.scalar, device=device)
     r.table_force = wp.full((N, n_frames), nan, dtype=T.scalar, device=device)
 
@@ -383,7 +384,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         q=r.q.numpy(), qd=r.qd.numpy(), hand=r.hand.numpy(), energy=r.energy.numpy(),
         contact_force=r.contact_force.numpy(), object_pose=r.object_pose.numpy(),
         object_velocity=r.object_velocity.numpy(),
-        object_force=r.object_force.numpy(), table_force=r.table_force.numpy(),
+        object_force=r.object_force.numpy(), hand_force=r.hand_force.numpy(),
+        table_force=r.table_force.numpy(),
         status=status, ep_start_step=x.ep_start_step.numpy(), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 

@@ -214,6 +214,7 @@ def object_structs(precision: str, model: Model, n: int, device: str,
     c.anchor = wp.zeros((rows, n_shapes), dtype=T.vec3, device=device)
     c.anchored = wp.zeros((rows, n_shapes), dtype=wp.int32, device=device)
     c.normal_force = wp.zeros((rows, n_shapes), dtype=T.scalar, device=device)
+    c.hand_force = wp.zeros(rows, dtype=T.vec3, device=device)
 
     c.table_enabled = 0 if (table is None or cylinder is None) else 1
     g = table or default_table()

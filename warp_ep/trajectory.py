@@ -19,6 +19,7 @@ key                    shape         meaning (SI units)
 ``object_pose``        (N, F, 7)     free cylinder's centre (m) and quaternion x, y, z, w (NaN: none)
 ``object_velocity``    (N, F, 6)     its velocity (m/s) and angular velocity (rad/s), world
 ``object_force``       (N, F, H)     normal force of each hand capsule on the cylinder, N
+``hand_force``         (N, F, 3)     the hand's total contact force on the cylinder (world), N
 ``table_force``        (N, F)        the table's total normal force on the cylinder, N
 ``dt``, ``record_every`` scalars     time step (s) and frames' step stride
 =====================  ============  ==========================================================
@@ -35,7 +36,8 @@ import numpy as np
 from .errors import InputError
 
 STATUS_NAMES = ("running", "settled", "diverged", "fallen")
-OPTIONAL = ("object_pose", "object_velocity", "object_force", "table_force")  # absent from older files
+OPTIONAL = ("object_pose", "object_velocity", "object_force", "hand_force",
+            "table_force")  # absent from older files
 
 
 @dataclass
@@ -60,6 +62,7 @@ class Trajectory:
     object_pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 7)))
     object_velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
     object_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    hand_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     table_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def __len__(self) -> int:
