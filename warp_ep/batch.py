@@ -43,13 +43,24 @@ class Ground:
     friction: float = 0.9
     tangential_stiffness: float = 2e4
     tangential_damping: float = 200.0
+    #: spheres on bodies lighter than this (kg) get stiffness, stiction spring and damper
+    #: scaled by m_body / reference_mass: the constants above suit feet (about 1 kg) and
+    #: launch a 4 g fingertip even at dt = 0.5 ms. 0 switches the scaling off.
+    reference_mass: float = 0.5
+
+    def sphere_scale(self, model: Model) -> np.ndarray:
+        """Per contact sphere of ``model``: the factor on its contact constants."""
+        mass = model.body_mass[model.contact_body] if model.n_contacts else np.zeros(0)
+        if self.reference_mass <= 0:
+            return np.ones(model.n_contacts)
+        return np.minimum(1.0, np.maximum(mass, 1e-6) / self.reference_mass)
 
     def __post_init__(self):
         n = np.asarray(self.normal, dtype=float)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
             raise InputError("ground.normal", self.normal, "must be a non-zero 3-vector")
         for name in ("stiffness", "damping", "friction", "tangential_stiffness",
-                     "tangential_damping"):
+                     "tangential_damping", "reference_mass"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise InputError(f"ground.{name}", value, "must be finite and >= 0")
@@ -223,10 +234,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              workers: int = 1, max_speed: float = 1e3, settle_speed: float = 1e-2,
              progress: bool = False, launch_steps: int | None = None,
              ground: Ground | None = None, fall_body: str | None = None,
-             fall_height: float = 0.0) -> Trajectory:
+             fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
+             hand_contact=None) -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
     ``ground`` switches on contact of the model's contact spheres with a ground plane; an
-    instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN."""
+    instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
+    ``cylinder`` (a :class:`warp_ep.objects.Cylinder`) adds a free cylinder per instance that
+    the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
+    and that stands on ``table`` (a plane like ``ground``; None: it falls freely)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     if workers > 1 and device == "cpu" and len(batch) > 1:
@@ -234,12 +249,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
                                   settle_speed=settle_speed, ground=ground,
-                                  fall_body=fall_body, fall_height=fall_height)
+                                  fall_body=fall_body, fall_height=fall_height,
+                                  cylinder=cylinder, table=table, hand_contact=hand_contact)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
                          launch_steps=launch_steps, ground=ground, fall_body=fall_body,
-                         fall_height=fall_height)
+                         fall_height=fall_height, cylinder=cylinder, table=table,
+                         hand_contact=hand_contact)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -262,7 +279,10 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
 
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
                   max_speed, settle_speed, progress, launch_steps, ground=None,
-                  fall_body=None, fall_height=0.0) -> Trajectory:
+                  fall_body=None, fall_height=0.0, cylinder=None, table=None,
+                  hand_contact=None) -> Trajectory:
+    from .objects import object_structs
+
     wp, K = sim.warp(), sim.kernels(precision)
     T = K.types
     model, N = batch.model, len(batch)
@@ -292,7 +312,9 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.spring_mode = SPRING_MODES[spring_mode]
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
-    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device)
+    body, obj = object_structs(precision, model, N, device, cylinder, table, hand_contact)
+    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj,
+                                   None if ground is None else ground.sphere_scale(model))
     gait = batch.gait_arrays()
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, arr(gait[name], wp.int32))
@@ -312,6 +334,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     x.status = wp.zeros(N, dtype=wp.int32, device=device)
     x.push_left = wp.zeros(N, dtype=wp.int32, device=device)
     x.push_fired = wp.zeros(N, dtype=wp.int32, device=device)
+    x.body = body
 
     r = K.step.Recorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
@@ -322,6 +345,12 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     r.energy = sim.instance_zeros((N, n_frames), T.scalar, device, fill=nan)
     r.contact_force = sim.instance_zeros((N, n_frames, model.n_contacts), T.scalar, device,
                                          fill=nan)
+    r.object_pose = sim.instance_zeros((N, n_frames, 7), T.scalar, device, fill=nan)
+    r.object_velocity = sim.instance_zeros((N, n_frames, 6), T.scalar, device, fill=nan)
+    r.hand_force = sim.instance_zeros((N, n_frames, 3), T.scalar, device, fill=nan)
+    r.object_force = sim.instance_zeros((N, n_frames, obj.n_shapes), T.scalar, device,
+                                        fill=nan)
+    r.table_force = sim.instance_zeros((N, n_frames), T.scalar, device, fill=nan)
 
     w = K.step.Work()
     for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
@@ -355,6 +384,10 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         t=np.arange(n_frames) * dt * record_every,
         q=sim.to_numpy(r.q), qd=sim.to_numpy(r.qd), hand=sim.to_numpy(r.hand),
         energy=sim.to_numpy(r.energy), contact_force=sim.to_numpy(r.contact_force),
+        object_pose=sim.to_numpy(r.object_pose),
+        object_velocity=sim.to_numpy(r.object_velocity),
+        object_force=sim.to_numpy(r.object_force), hand_force=sim.to_numpy(r.hand_force),
+        table_force=sim.to_numpy(r.table_force),
         status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
@@ -377,7 +410,13 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
     N = len(batch)
     workers = min(workers, N)
     bounds = np.linspace(0, N, workers + 1).astype(int)
-    parts = [(batch.select(slice(bounds[k], bounds[k + 1])), kwargs) for k in range(workers)]
+    parts = []
+    for k in range(workers):
+        part = slice(bounds[k], bounds[k + 1])
+        args = dict(kwargs)
+        if args.get("cylinder") is not None:  # per-instance cylinders go with their instances
+            args["cylinder"] = args["cylinder"].select(part, N)
+        parts.append((batch.select(part), args))
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         results = list(pool.map(_simulate_chunk, parts))

@@ -208,9 +208,36 @@ def export_run_usd(run_dir, out, *, select=None, top=None, by=None, fps=None):
     t_load = _time.perf_counter() - t0
     info = export_usd(path, model, np.asarray(traj.t, float), q,
                       instance_ids=chosen["index"].to_numpy(dtype=int), params=params,
-                      scores=scores, obstacles=[obstacle] if obstacle else (), fps=fps)
+                      scores=scores, obstacles=[obstacle] if obstacle else (), fps=fps,
+                      instance_obstacles=_free_cylinders(meta, traj, rows))
     info["seconds"] = {"load_and_select": t_load, **info["seconds"]}
     return info, chosen
+
+
+def _free_cylinders(meta: dict, traj, rows) -> list | None:
+    """The grasped cylinder of each selected instance of a grasp run folder, as an obstacle
+    whose time-sampled transform is its recorded pose (None for runs without one)."""
+    from .objects import pose_matrices
+
+    pose = np.asarray(getattr(traj, "object_pose", np.zeros((0, 0, 7))), dtype=float)
+    if pose.size == 0 or not np.isfinite(pose).any():
+        return None
+    out = []
+    for r in rows:
+        cyl = meta["instances"][r].get("cylinder") or {}
+        p = pose[r].copy()
+        bad = ~np.isfinite(p).all(axis=1)  # frames after a divergence: hold the last pose
+        if bad.any():
+            good = np.flatnonzero(~bad)
+            if good.size:
+                p[bad] = p[good[np.searchsorted(good, np.flatnonzero(bad), side="right") - 1]]
+            else:
+                p[:] = (0, 0, 0, 0, 0, 0, 1)
+        out.append([{"kind": "cylinder", "name": "cylinder", "center": (0.0, 0.0, 0.0),
+                     "radius": float(cyl.get("radius", 0.02)),
+                     "height": float(cyl.get("height", 0.12)), "axis": "Z",
+                     "color": (0.85, 0.45, 0.2), "transform": pose_matrices(p)}])
+    return out
 
 
 def _export_sweep_usd(store, path, *, select, top, by, fps, t0):
