@@ -106,3 +106,16 @@ def test_body_major_planning_is_bit_identical():
     assert plain.reachable.any()
     for name in ("q", "residual", "potential", "path"):
         np.testing.assert_array_equal(getattr(strided, name), getattr(plain, name), name)
+
+
+def test_body_major_layout_is_bit_identical_for_a_grasp():
+    """The grasp (free cylinder, object contacts, table) in the CUDA layout, forced on the CPU."""
+    from warp_ep.grasp import run_grasp
+
+    params = {"finger_k_scale": [4.0, 8.0]}
+    plain = run_grasp(params, duration=0.6)
+    with sim.forced_layout("body-major"):
+        strided = run_grasp(params, duration=0.6)
+    for name in ("q", "qd", "object_pose", "object_force", "hand_force"):
+        np.testing.assert_array_equal(getattr(strided.trajectory, name),
+                                      getattr(plain.trajectory, name), err_msg=name)
