@@ -66,14 +66,43 @@ from .errors import InputError, WarpEPError
 from .models.kinematics import body_transforms
 from .models.model import Model
 from .render_checks import (
-    BACKGROUND, BODY_COLOR, IMAGE_SUFFIXES, MOVIE_SUFFIXES, OBSTACLE_COLOR, SILHOUETTE_COLOR,
+    BACKGROUND,
+    BODY_COLOR,
+    IMAGE_SUFFIXES,
+    MOVIE_SUFFIXES,
+    OBSTACLE_COLOR,
+    SILHOUETTE_COLOR,
     TRAIL_COLOR,
-    _as_list, _check_array, _check_model, _check_moving, _check_obstacle, _check_out_dir,
-    _check_out_path, _check_points, _check_q, _check_resolution, _check_times, _check_views,
-    _check_window, _positive_float, _snapshot_offsets)
+    _check_array,
+    _check_model,
+    _check_moving,
+    _check_obstacle,
+    _check_out_dir,
+    _check_out_path,
+    _check_points,
+    _check_q,
+    _check_resolution,
+    _check_times,
+    _check_views,
+    _check_window,
+    _snapshot_offsets,
+)
 from .render_scene import (
-    _add_scene, _box_corners, _CapsuleSet, _ground_slab, _ground_z, _looks_along_plane_normal,
-    _obstacle_corners, _place_camera, _pyvista, _text_strip, _time_colors, _times_caption)
+    _add_scene,
+    _box_corners,
+    _CapsuleSet,
+    _ground_slab,
+    _ground_z,
+    _looks_along_plane_normal,
+    _obstacle_corners,
+    _place_camera,
+    _pyvista,
+    _text_strip,
+    _time_colors,
+    _times_caption,
+)
+from .validate import dict_list as _as_list
+from .validate import positive_float as _positive_float
 
 
 class RenderError(WarpEPError, RuntimeError):

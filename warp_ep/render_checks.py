@@ -12,6 +12,8 @@ import numpy as np
 
 from .errors import InputError
 from .models.model import Model
+from .validate import positive_float as _positive_float
+from .validate import vec3 as _vec3
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 MOVIE_SUFFIXES = (".gif", ".mp4")
@@ -187,33 +189,6 @@ def _check_resolution(resolution) -> int:
     return int(resolution)
 
 
-def _positive_float(field: str, value) -> float:
-    v = _finite_float(field, value)
-    if v <= 0:
-        raise InputError(field, value, "must be > 0")
-    return v
-
-
-def _finite_float(field: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(field, value, "must be a number") from None
-    if not np.isfinite(v):
-        raise InputError(field, value, "must be finite")
-    return v
-
-
-def _as_list(field: str, value) -> list:
-    if value is None:
-        return []
-    if isinstance(value, dict):
-        return [value]
-    if isinstance(value, (list, tuple)):
-        return list(value)
-    raise InputError(field, value, "must be a list of obstacle dicts")
-
-
 def _check_obstacle(k: int, o) -> dict:
     field = f"obstacles[{k}]"
     if not isinstance(o, dict):
@@ -254,15 +229,3 @@ def _check_moving(k: int, o, n_frames: int) -> dict:
                          f"must be ({n_frames}, 4, 4) finite, one per frame of t")
     return {"kind": "cylinder", "radius": _positive_float(f"{field}.radius", o.get("radius")),
             "height": _positive_float(f"{field}.height", o.get("height")), "transform": tr}
-
-
-def _vec3(field: str, value, positive: bool = False) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(field, value, "must be 3 numbers") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or (positive and np.any(arr <= 0)):
-        raise InputError(field, value, "must be 3 finite" + (" positive" if positive else "")
-                         + " numbers")
-    return arr
-

@@ -11,8 +11,15 @@ from .errors import InputError
 from .models.kinematics import point_world
 from .models.model import Model
 from .render_checks import (
-    _MARGIN, BACKGROUND, GROUND_COLOR, LIGHT_DARK, TARGET_COLOR, TRAIL_COLOR, VIEW_ANGLE,
-    _finite_float)
+    _MARGIN,
+    BACKGROUND,
+    GROUND_COLOR,
+    LIGHT_DARK,
+    TARGET_COLOR,
+    TRAIL_COLOR,
+    VIEW_ANGLE,
+)
+from .validate import finite_float as _finite_float
 
 
 def _pyvista():
