@@ -5,8 +5,9 @@ source serves both precisions: every module is a factory taking the scalar type,
 :func:`get_kernels` assembles and caches one namespace per precision.
 
 Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
-(Eq. 4-6), ``contacts`` (ground), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``step``
-(EP schedule and ramp, Eq. 8, integrators, recorder), ``planning`` (Eq. 1-3).
+(Eq. 4-6), ``contacts`` (ground), ``dynamics`` (ABA, Eq. 7), ``statics`` (rest lengths, gravity), ``gait``
+(state-dependent walking EPs), ``step`` (EP schedule and ramp, Eq. 8, integrators, recorder),
+``planning`` (Eq. 1-3).
 """
 
 
@@ -17,6 +18,7 @@ import warp as wp
 
 from .contacts import make_contacts
 from .dynamics import make_dynamics
+from .gait import make_gait
 from .kinematics import make_kinematics
 from .planning import make_planning
 from .spatial import make_spatial, make_types
@@ -41,11 +43,12 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     contacts = make_contacts(types, spatial, structs, kin)
     dyn = make_dynamics(types, spatial, structs, kin, springs, contacts)
     statics = make_statics(types, spatial, structs, kin, springs)
-    step = make_step(types, spatial, structs, kin, dyn, contacts)
+    gait = make_gait(types, spatial, structs, kin, contacts)
+    step = make_step(types, spatial, structs, kin, dyn, contacts, gait)
     planning = make_planning(types, spatial, structs, kin, statics)
     return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
                            kinematics=kin, springs=springs, contacts=contacts, dynamics=dyn,
-                           statics=statics,
+                           statics=statics, gait=gait,
                            step=step, planning=planning)
 
 

@@ -28,10 +28,11 @@ SEMI_IMPLICIT_EULER = 0
 RK4 = 1
 
 
-def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
+def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, gait):
     scalar = T.scalar
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     Contact = contacts.Contact
+    Gait = gait.Gait
 
     @wp.struct
     class Params:
@@ -55,6 +56,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         push_steps: wp.array(dtype=wp.int32)  # duration of a push, steps
         fall_body: int  # body whose origin height decides FALLEN (-1: never)
         fall_height: scalar  # m
+        gait: Gait  # state-dependent walking EPs (kernels/gait.py; enabled = 0: none)
 
     @wp.struct
     class State:
@@ -89,13 +91,15 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         sum_a: wp.array2d(dtype=scalar)
 
     @wp.func
-    def update_rest_lengths(p: Params, x: State, i: int):
-        """Eq. 8 ramp towards the current EP, plus a push-off while one is in force."""
+    def update_rest_lengths(m: ModelArrays, p: Params, x: State, s: Scratch, i: int):
+        """Eq. 8 ramp towards the current EP, the walking balance rule's state-dependent rest
+        lengths (if enabled), plus a push-off while one is in force."""
         e = x.ep_index[i]
         frac = wp.min(scalar(x.ramp_step[i] + 1) / scalar(p.ramp_steps[i, e]), scalar(1.0))
         for k in range(x.rest.shape[1]):
             start = x.ramp_from[i, k]
             x.rest[i, k] = start + (p.ep_rest[i, e, k] - start) * frac
+        gait.balance_rest_lengths(m, p.gait, p.stiffness, x.q, x.qd, x.rest, e, i, s)
         if x.push_left[i] > 0:
             k = p.push_spring[i, e]
             if k >= 0:
@@ -194,7 +198,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
             switch = bool(False)
             hold = p.ep_hold_steps[i, e]
             if hold > 0:
-                switch = x.ramp_step[i] >= hold
+                switch = x.ramp_step[i] >= hold and gait.phase_may_end(p.gait, p.contact, i, e)
             else:
                 dist2 = scalar(0.0)
                 for j in range(m.n_dof):
@@ -235,7 +239,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
     @T.kernel("step")
     def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):
         i = wp.tid()
-        update_rest_lengths(p, x, i)
+        update_rest_lengths(m, p, x, s, i)
         record_frame(m, p, x, r, s, i, 0)
 
     @T.kernel("step")
@@ -245,7 +249,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts):
         for _k in range(num_steps):
             if x.status[i] == DIVERGED or x.status[i] == FALLEN:
                 return
-            update_rest_lengths(p, x, i)
+            update_rest_lengths(m, p, x, s, i)
             if integrator == RK4:
                 rk4_step(m, p, x, w, s, i)
             else:

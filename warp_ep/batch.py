@@ -20,6 +20,7 @@ import numpy as np
 
 from . import simulator as sim
 from .errors import InputError
+from .gait_rule import GaitRule, gait_struct
 from .models import Model
 from .trajectory import Trajectory
 
@@ -84,6 +85,7 @@ class Batch:
     push_spring: np.ndarray | None = None  # (N, E) int: spring lengthened by the push
     push_amount: np.ndarray | None = None  # (N,) m
     push_steps: np.ndarray | None = None  # (N,) int
+    gait: "GaitRule | None" = None  # state-dependent walking EPs (warp_ep.gait_rule)
 
     def gait_arrays(self) -> dict:
         """The gait-schedule arrays with their defaults filled in."""
@@ -172,6 +174,8 @@ class Batch:
         if self.spring_mode not in SPRING_MODES:
             raise InputError("spring_mode", self.spring_mode,
                              f"must be one of {list(SPRING_MODES)}")
+        if self.gait is not None:
+            self.gait.validate(*self.ep_q.shape[:2])
 
     def select(self, index) -> "Batch":
         """The sub-batch of the given instance indices or slice."""
@@ -179,7 +183,8 @@ class Batch:
             return a[index]
         gait = {k: (None if getattr(self, k) is None else take(v))
                 for k, v in self.gait_arrays().items()}
-        return replace(self, **gait, q_initial=take(self.q_initial),
+        rule = None if self.gait is None else self.gait.select(index)
+        return replace(self, **gait, gait=rule, q_initial=take(self.q_initial),
                        stiffness=take(self.stiffness),
                        damping=take(self.damping), ep_q=take(self.ep_q),
                        ramp_steps=take(self.ramp_steps), n_eps=take(self.n_eps),
@@ -299,6 +304,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.push_amount = arr(gait["push_amount"])
     p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
     p.fall_height = T.scalar(fall_height)
+    p.gait = gait_struct(batch.gait, precision, device)
 
     x = K.step.State()
     x.q, x.qd = arr(batch.q_initial), arr(batch.qd_initial)
@@ -403,6 +409,7 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
     p.spring_mode = SPRING_MODES[spring_mode]
     p.contact = sim.contact_params(precision, None, M, model.n_contacts, device)
+    p.gait = gait_struct(None, precision, device)
     x = K.step.State()
     x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))
     w = K.step.Work()

@@ -146,32 +146,32 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
 
 def _walk_options(fn):
     """One --NAME option per walking parameter of warp_ep.walk (comma lists: one walker each)."""
-    from .walk import SEARCH_BEST, WALK_PARAMS
+    from .walk import WALK_PARAMS
 
     for name, (default, low, high, doc) in reversed(list(WALK_PARAMS.items())):
-        shown = SEARCH_BEST.get(name, default)
         fn = click.option(f"--{name.replace('_', '-')}", name, default=None,
-                          help=f"{doc} [{low}..{high}; default {shown}]")(fn)
+                          help=f"{doc} [{low}..{high}; default {default}]")(fn)
     return fn
 
 
 @main.command()
 @_walk_options
-@click.option("--duration", type=float, default=6.0, show_default=True, help="s")
+@click.option("--duration", type=float, default=15.0, show_default=True, help="s")
 @click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--out", default="outputs/walk", show_default=True, help="run folder to create")
 @click.option("--picture/--no-picture", default=True, help="a side-view strobe of walker 0")
 def walk(duration, dt, device, out, picture, **params):
-    """Walk the planar humanoid (four gait EPs per cycle, push-off at touchdown) and write a
-    run folder with contact forces. Defaults: the best walker of sweeps/walk_search.toml
-    (it falls after about two strides: docs/walking.md)."""
+    """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
+    contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
+    run folder with contact forces; prints the gait measures of every walker. Defaults: the
+    shipped WALK_PARAMS (found by `warp-ep walk-search`, docs/walking.md)."""
     from .runfolder import check_out_dir, walk_record, write_run
-    from .walk import SEARCH_BEST, run_walk
+    from .walk import run_walk
 
     try:
         check_out_dir(out)
-        values = dict(SEARCH_BEST)
+        values = {}
         for name, text in params.items():
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
@@ -191,10 +191,59 @@ def walk(duration, dt, device, out, picture, **params):
     except WarpEPError as err:
         _fail(err)
     s = run.scores
-    click.echo(f"{len(run.batch)} walker(s): {int(s['fell'].sum())} fell; time walked "
-               f"{np.round(s['time_walked'], 2).tolist()} s; steps {s['steps'].tolist()}")
+    click.echo(f"{len(run.batch)} walker(s): {int(s['fell'].sum())} fell")
+    for i in range(len(run.batch)):
+        click.echo(f"walker {i}: {'fell' if s['fell'][i] else 'walking'} after "
+                   f"{s['time_walked'][i]:.2f} s; steps {int(s['steps'][i])}, speed "
+                   f"{s['speed'][i]:.2f} m/s, cadence {s['cadence'][i]:.0f} steps/min, stance "
+                   f"{s['stance_fraction'][i]:.3f}, double support "
+                   f"{s['double_support_fraction'][i]:.3f}, flight {s['flight_fraction'][i]:.3f}"
+                   f"; RMSE vs normative hip {s['hip_rmse'][i]:.1f}, knee {s['knee_rmse'][i]:.1f},"
+                   f" ankle {s['ankle_rmse'][i]:.1f}, all {s['joint_rmse'][i]:.1f} deg")
     click.echo(f"run folder: {folder}  (run.json, trajectory.npz"
                f"{', walk.png' if picture else ''})")
+
+
+@main.command("walk-search")
+@click.option("--generations", type=int, default=12, show_default=True)
+@click.option("--population", type=int, default=128, show_default=True,
+              help="walkers per generation (one batch)")
+@click.option("--elite", type=int, default=16, show_default=True)
+@click.option("--duration", type=float, default=8.0, show_default=True, help="s per walker")
+@click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
+@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--start", default=None, help="JSON file of parameters to start the mean from "
+              "(default: WALK_PARAMS)")
+@click.option("--fixed", default=None, help="JSON object of parameters held fixed, e.g. "
+              "'{\"push\": 0.05}'")
+@click.option("--workers", type=int, default=1, show_default=True, help="CPU processes")
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--out", default="outputs/walk_search.json", show_default=True,
+              help="JSON file for the best parameters, scores and history")
+def walk_search(generations, population, elite, duration, dt, seed, start, fixed, workers,
+                device, out):
+    """Cross-entropy search for walking parameters (batched runs of the planar humanoid; the
+    cost and the search box are in warp_ep/walk_search.py)."""
+    import json
+    from pathlib import Path
+
+    from .walk_search import cross_entropy_search, write_result
+
+    try:
+        start_values = json.loads(Path(start).read_text()) if start else None
+        if start_values and "params" in start_values:
+            start_values = start_values["params"]
+        fixed_values = json.loads(fixed) if fixed else None
+        result = cross_entropy_search(generations=generations, population=population,
+                                      elite=elite, duration=duration, dt=dt, seed=seed,
+                                      start=start_values, fixed=fixed_values, workers=workers,
+                                      device=device, log=click.echo)
+    except WarpEPError as err:
+        _fail(err)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    write_result(result, out)
+    click.echo(f"best cost {result['cost']:.3f}: {json.dumps(result['params'])}")
+    click.echo(f"written: {out}")
 
 
 def random_reachable_targets(model, n: int, seed: int) -> np.ndarray:

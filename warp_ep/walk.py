@@ -1,13 +1,23 @@
 """Walking and running with the planar-base humanoid (paper §III-B), batched.
 
-One gait cycle is four EPs (paper Fig. 8), set one after another on phase time (a quarter of
-the stride each) and repeated. EP ``e`` (set at cycle phase ``25 e %``) is the normative
-sagittal posture ``lead`` percent later: right hip/knee/ankle from the normative curves of
-``REFERENCES.md`` at ``25 e + lead``, the left leg half a cycle later (mirrored), the arms
-swinging against the legs (shoulder flexion ``-arm_swing`` times the same side's hip flexion),
-the trunk leaning forward by ``torso_lean``. The push (paper §III-B): when the front foot
-touches the ground (EP 0: right heel; EP 2: left heel), the back ankle spring's rest length is
-made ``push`` metres longer for ``push_time`` seconds; a larger push gives running.
+One gait cycle is four EPs (paper Fig. 8), mirrored for the other leg: right stance while the
+left leg lifts off (EP 0, for ``lift_time``), right stance while the left leg reaches forward
+until the left foot touches the ground (EP 1, at least ``min_swing_time``), then the same with
+the legs swapped (EPs 2, 3). EPs switch on phase time and foot contact. The leg and trunk EPs
+are state-dependent (the paper's "second category" of walking: place the foot, then set the
+leg EP): ``kernels/gait.py`` sets them every step from the balance rule
+
+* swing thigh at the world angle ``swing_hip + c_d d + c_v v`` (d: centre of mass in front of
+  the stance ankle, v: its forward speed), swing knee and ankle at per-phase angles;
+* pelvis held at ``pelvis_pitch`` in the world by the stance hip (gain ``pelvis_gain``);
+* upper trunk held at ``torso_lean`` in the world; stance knee and ankle at fixed angles.
+
+The default angles start from the normative gait curves of ``REFERENCES.md`` (swing knee at
+about 60 deg after toe-off, nearly straight at heel strike; stance knee at loading response)
+and were then tuned by the batched search of ``docs/walking.md``. The push (paper §III-B):
+when the front foot's heel touches down (EP 0: right heel; EP 2: left heel), the back ankle
+spring's rest length is made ``push`` metres longer for ``push_time`` seconds; a larger push
+gives running. The arms swing against the legs (EPs on the same schedule).
 
 :func:`walk_batch` builds the batch, :func:`run_walk` simulates it with ground contact and
 scores it (:func:`warp_ep.scores.score_gait`: steps, cadence, stride, speed, stance and double
@@ -22,36 +32,41 @@ import numpy as np
 
 from .batch import Batch, Ground, simulate
 from .errors import InputError
+from .gait_rule import build_gait_rule
 from .models import Model, get_model, kinematics
-from .scores import normative_gait_curves, score_gait
+from .scores import score_gait
 from .trajectory import Trajectory
 
 DEG = np.pi / 180.0
-PHASES = np.array([0.0, 25.0, 50.0, 75.0])
 
 #: walking parameters: name -> (default, low, high, doc)
 WALK_PARAMS = {
-    "stride_time": (1.1, 0.5, 2.5, "duration of one gait cycle, s"),
-    "lead": (20.0, 0.0, 50.0, "how far ahead of its phase each EP's posture is, % of cycle"),
-    "ramp": (0.8, 0.05, 1.0, "rest-length ramp (Eq. 8) as a fraction of the EP's phase"),
-    "stiffness_scale": (1.0, 0.05, 20.0, "factor on every spring's default K"),
+    "stiffness_scale": (2.0, 0.05, 20.0, "factor on every spring's default K"),
     "damping_scale": (1.0, 0.0, 20.0, "factor on every spring's default B"),
+    "lift_time": (0.25, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
+    "min_swing_time": (0.1, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
+                       "touchdown ends it, s"),
     "push": (0.01, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
-    "push_time": (0.12, 0.0, 0.5, "push-off duration, s"),
-    "torso_lean": (5.0, -10.0, 30.0, "forward trunk lean of every EP, degrees"),
-    "arm_swing": (0.6, 0.0, 2.0, "shoulder flexion per degree of opposite-phase hip flexion"),
-    "speed0": (1.0, 0.0, 3.0, "initial forward speed, m/s"),
-    "amplitude": (1.0, 0.2, 1.5, "scale of the leg EP angles about standing"),
-    "lean": (0.0, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
+    "push_time": (0.1, 0.0, 0.5, "push-off duration, s"),
+    "swing_hip": (30.0, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
+    "swing_hip_late": (20.0, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
+    "c_d": (0.5, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
+            "ankle, rad/m"),
+    "c_v": (0.2, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
+    "swing_knee": (60.0, 0.0, 120.0, "swing knee during lift-off, deg"),
+    "swing_knee_late": (5.0, 0.0, 120.0, "swing knee while reaching, deg"),
+    "swing_ankle": (0.0, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
+    "stance_knee": (5.0, 0.0, 60.0, "stance knee, deg"),
+    "stance_ankle": (5.0, -40.0, 20.0, "stance ankle, deg"),
+    "torso_lean": (5.0, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
+    "pelvis_pitch": (5.0, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
+    "pelvis_gain": (1.0, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
+    "pelvis_damping": (0.0, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
+    "arm_swing": (0.6, 0.0, 2.0, "shoulder flexion per degree of swing thigh angle"),
+    "speed0": (0.8, 0.0, 3.0, "initial forward speed, m/s"),
+    "lean": (3.0, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
 }
-
-
-#: the longest-standing walker of `warp-ep sweep sweeps/walk_search.toml` (instance 164 of the
-#: 1024-walker Latin hypercube, seed 7): it stays up 2.9 s (about two strides) before it falls;
-#: see docs/walking.md. No parameter set of that search keeps walking.
-SEARCH_BEST = {"stiffness_scale": 1.864, "damping_scale": 0.508, "push": 0.03,
-               "stride_time": 1.268, "lead": 5.566, "torso_lean": 4.481, "speed0": 1.356,
-               "ramp": 0.683}
+N_EPS = 4
 
 
 def _values(params: dict, N: int) -> dict:
@@ -61,7 +76,12 @@ def _values(params: dict, N: int) -> dict:
         raise InputError(f"walk.{unknown[0]}", params[unknown[0]],
                          f"unknown walking parameter; known: {sorted(WALK_PARAMS)}")
     for name, (default, low, high, _doc) in WALK_PARAMS.items():
-        v = np.array(np.broadcast_to(np.asarray(params.get(name, default), dtype=float), (N,)))
+        try:
+            v = np.array(np.broadcast_to(np.asarray(params.get(name, default), dtype=float),
+                                         (N,)))
+        except ValueError:
+            raise InputError(f"walk.{name}", np.shape(params[name]),
+                             f"must be one value or {N} values") from None
         bad = ~np.isfinite(v) | (v < low) | (v > high)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -70,27 +90,37 @@ def _values(params: dict, N: int) -> dict:
     return out
 
 
-def gait_eps(model: Model, v: dict) -> np.ndarray:
-    """The four EP postures (N, 4, n) of each instance's gait cycle."""
-    N = len(v["lead"])
-    ep = np.repeat(np.repeat(model.q_initial[None, None, :], 4, axis=1), N, axis=0)
-    for side, offset in (("r", 0.0), ("l", 50.0)):
-        phase = (PHASES[None, :] + v["lead"][:, None] + offset) % 100.0
-        angles = normative_gait_curves(phase) * v["amplitude"][:, None, None]  # (N, 4, 3)
-        for k, joint in enumerate(("hip", "knee", "ankle")):
-            j = model.dof_index(f"{side}_{joint}")
-            ep[:, :, j] = np.clip(angles[:, :, k] * DEG, model.joint_lower[j],
-                                  model.joint_upper[j])
-    for side, other in (("r", "l"), ("l", "r")):
-        j = model.dof_index(f"{side}_shoulder_flex")
-        hip = ep[:, :, model.dof_index(f"{side}_hip")]
-        ep[:, :, j] = np.clip(-v["arm_swing"][:, None] * hip, model.joint_lower[j],
-                              model.joint_upper[j])
-        e = model.dof_index(f"{side}_elbow")
-        ep[:, :, e] = np.clip(20 * DEG, model.joint_lower[e], model.joint_upper[e])
-    t = model.dof_index("torso")
-    ep[:, :, t] = v["torso_lean"][:, None] * DEG
+def arm_eps(model: Model, v: dict) -> np.ndarray:
+    """The four EP postures (N, 4, n): standing legs, the arms swinging against the legs
+    (the arm on the side of the stance leg forward while the other leg swings forward)."""
+    N = len(v["arm_swing"])
+    ep = np.repeat(np.repeat(model.q_initial[None, None, :], N_EPS, axis=1), N, axis=0)
+    swing = v["arm_swing"] * v["swing_hip"] * DEG
+    for e, stance in enumerate((0, 0, 1, 1)):
+        for side, sign in (("r", 1.0), ("l", -1.0)):
+            forward = sign if stance == 0 else -sign
+            j = model.dof_index(f"{side}_shoulder_flex")
+            ep[:, e, j] = np.clip(forward * swing, model.joint_lower[j], model.joint_upper[j])
+            k = model.dof_index(f"{side}_elbow")
+            ep[:, e, k] = np.clip(20 * DEG, model.joint_lower[k], model.joint_upper[k])
     return ep
+
+
+def balance_targets(v: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per-phase targets (N, 4, 7) and gains (N, 4) of the balance rule (kernels/gait.py)."""
+    N = len(v["c_d"])
+    target = np.zeros((N, N_EPS, 7))
+    for e in range(N_EPS):
+        late = e % 2 == 1
+        target[:, e, 0] = v["swing_hip_late" if late else "swing_hip"]
+        target[:, e, 1] = v["swing_knee_late" if late else "swing_knee"]
+        target[:, e, 2] = v["swing_ankle"]
+        target[:, e, 3] = v["stance_knee"]
+        target[:, e, 4] = v["stance_ankle"]
+        target[:, e, 5] = v["torso_lean"]
+        target[:, e, 6] = v["pelvis_pitch"]
+    gain = np.stack([v["c_d"], v["c_v"], v["pelvis_gain"], v["pelvis_damping"]], axis=1)
+    return target * DEG, gain
 
 
 def standing_height(model: Model, q: np.ndarray) -> np.ndarray:
@@ -109,34 +139,38 @@ def walk_batch(model: Model, params: dict, *, dt: float = 1e-3) -> Batch:
     """A batch of N walkers (N from the longest parameter array)."""
     N = max([np.size(v) for v in params.values()] + [1])
     v = _values(params, N)
-    eps = gait_eps(model, v)
-    hold = np.maximum(1, np.round(v["stride_time"] / 4 / dt)).astype(np.int64)
-    ramp = np.maximum(1, np.round(hold * v["ramp"])).astype(np.int64)
-    q0 = eps[:, 3].copy()  # start in the posture the cycle's last EP asks for,
-    q0[:, model.dof_index("pelvis")] += v["lean"] * DEG  # leaning forward about the ankles
-    for side in ("r", "l"):
-        j = model.dof_index(f"{side}_ankle")
-        q0[:, j] = np.clip(q0[:, j] + v["lean"] * DEG, model.joint_lower[j], model.joint_upper[j])
+    eps = arm_eps(model, v)
+    q0 = model.q_initial[None].repeat(N, axis=0)  # standing, leaning forward about the ankles
+    for name in ("pelvis", "r_ankle", "l_ankle"):
+        j = model.dof_index(name)
+        q0[:, j] = np.clip(v["lean"] * DEG, model.joint_lower[j], model.joint_upper[j])
     q0[:, model.dof_index("base_z")] = 0.0
     q0[:, model.dof_index("base_z")] = standing_height(model, q0) + 0.002
     qd0 = np.zeros_like(q0)
     qd0[:, model.dof_index("base_x")] = v["speed0"]
+    steps = lambda seconds: np.maximum(1, np.round(seconds / dt)).astype(np.int64)  # noqa: E731
+    hold = np.stack([steps(v["lift_time"]), steps(v["min_swing_time"])] * 2, axis=1)
     spring = {name: s for s, name in enumerate(model.spring_names)}
     contact = {name: k for k, name in enumerate(model.contact_names)}
     batch = Batch.build(model, eps, q_initial=q0, qd_initial=qd0,
                         stiffness=model.spring_stiffness * v["stiffness_scale"][:, None],
                         damping=model.spring_damping * v["damping_scale"][:, None],
-                        ramp_steps=np.repeat(ramp[:, None], 4, axis=1), rest_mode="hold",
-                        labels={k: val for k, val in v.items()})
-    batch.ep_hold_steps = np.repeat(hold[:, None], 4, axis=1)
+                        ramp_steps=steps(np.full(N, 0.2))[:, None].repeat(N_EPS, axis=1),
+                        rest_mode="hold", labels={k: val for k, val in v.items()})
+    batch.ep_hold_steps = hold
     batch.cycle_start = np.zeros(N, dtype=np.int64)
-    push_contact = np.full((N, 4), -1)
-    push_spring = np.full((N, 4), -1)
+    push_contact = np.full((N, N_EPS), -1)
+    push_spring = np.full((N, N_EPS), -1)
     push_contact[:, 0], push_spring[:, 0] = contact["r_heel"], spring["l_ankle"]
     push_contact[:, 2], push_spring[:, 2] = contact["l_heel"], spring["r_ankle"]
     batch.push_contact, batch.push_spring = push_contact, push_spring
     batch.push_amount = v["push"]
     batch.push_steps = np.round(v["push_time"] / dt).astype(np.int64)
+    target, gain = balance_targets(v)
+    batch.gait = build_gait_rule(model, stance=np.tile([0, 0, 1, 1], (N, 1)),
+                                 switch_foot=np.tile([-1, 1, -1, 0], (N, 1)),
+                                 target=target, gain=gain)
+    batch.validate()
     return batch
 
 
