@@ -83,11 +83,13 @@ def test_reach_with_the_humanoid_in_3d(tmp_path):
 
 def test_walk_writes_a_run_folder_with_contact_forces(tmp_path):
     out = tmp_path / "walk"
-    proc = run_cli("walk", "--duration", "1.0", "--out", str(out), "--no-picture")
+    proc = run_cli("walk", "--duration", "2.0", "--out", str(out), "--no-picture")
     assert "run folder" in proc.stdout
+    for measure in ("steps", "speed", "cadence", "stance", "RMSE vs normative hip"):
+        assert measure in proc.stdout  # the gait measures are printed
     meta = json.loads((out / "run.json").read_text())
     assert meta["task"] == "walk" and meta["model"]["name"] == "humanoid-walk"
-    assert set(meta["instances"][0]["walk"]) >= {"push", "stride_time"}
+    assert set(meta["instances"][0]["walk"]) >= {"push", "lift_time", "c_d", "c_v"}
     traj = np.load(out / "trajectory.npz")
     assert traj["q"].shape[2] == 36
     feet = [meta["contact_names"].index(n) for n in ("r_heel", "l_heel")]

@@ -1,39 +1,71 @@
-"""The walking machinery on the planar humanoid: gait EPs, contacts, push-off, falls."""
+"""The walking machinery on the planar humanoid: gait EPs, the balance rule, contacts, push-off,
+falls, and the shipped walking and running parameters."""
 
 import numpy as np
 import pytest
 
+from warp_ep.batch import rest_lengths
 from warp_ep.errors import InputError
+from warp_ep.gait_rule import SLOT_DOFS, spring_length_fit
 from warp_ep.models import get_model
-from warp_ep.scores import normative_gait_curves
-from warp_ep.walk import foot_contacts, gait_eps, run_walk, walk_batch, _values
+from warp_ep.walk import (RUN_PARAMS, WALK_PARAMS, balance_targets, foot_contacts, run_walk,
+                          walk_batch, _values)
 
 MODEL = get_model("humanoid-walk")
+#: the balance rule switched off: leg and trunk EPs fixed in joint space, no foot placement
+NO_BALANCE = {"c_d": 0.0, "c_v": 0.0, "pelvis_gain": 0.0, "pelvis_damping": 0.0}
 
 
-def test_gait_eps_follow_the_normative_curves_mirrored():
-    v = _values({"lead": 0.0, "amplitude": 1.0}, 1)
-    eps = gait_eps(MODEL, v)
-    r = [MODEL.dof_index(f"r_{j}") for j in ("hip", "knee", "ankle")]
-    l_ = [MODEL.dof_index(f"l_{j}") for j in ("hip", "knee", "ankle")]
-    expected_r = normative_gait_curves(np.array([0, 25, 50, 75.0]))
-    expected_l = normative_gait_curves(np.array([50, 75, 0, 25.0]))
-    lo, hi = np.degrees(MODEL.joint_lower[r]), np.degrees(MODEL.joint_upper[r])
-    np.testing.assert_allclose(np.degrees(eps[0][:, r]), np.clip(expected_r, lo, hi), atol=1e-9)
-    np.testing.assert_allclose(np.degrees(eps[0][:, l_]), np.clip(expected_l, lo, hi), atol=1e-9)
+def test_spring_length_fit_is_exact_for_the_hinge_springs():
+    """l(q)^2 = a + b cos q + c sin q holds for a spring fixed to the two bodies of a hinge, so
+    the kernel's rest length for a rest angle is that spring's length at the angle."""
+    fit = spring_length_fit(MODEL)
+    rng = np.random.default_rng(0)
+    for slot, name in enumerate(SLOT_DOFS):
+        j = MODEL.dof_index(name)
+        k = list(MODEL.spring_names).index(name)
+        q = np.repeat(MODEL.q_initial[None], 5, axis=0)
+        q[:, j] = rng.uniform(MODEL.joint_lower[j], MODEL.joint_upper[j], 5)
+        length = rest_lengths(MODEL, q, MODEL.spring_stiffness, mode="kinematic")[:, k]
+        model_sq = fit[slot, 0] + fit[slot, 1] * np.cos(q[:, j]) + fit[slot, 2] * np.sin(q[:, j])
+        np.testing.assert_allclose(np.sqrt(model_sq), length, atol=1e-9)
+
+
+def test_balance_targets_per_phase_and_mirrored_schedule():
+    v = _values({"swing_hip": 30.0, "swing_hip_late": 10.0, "swing_knee": 50.0,
+                 "swing_knee_late": 4.0}, 2)
+    target, gain = balance_targets(v)
+    assert target.shape == (2, 4, 7) and gain.shape == (2, 4)
+    np.testing.assert_allclose(np.degrees(target[0, :, 0]), [30, 10, 30, 10])
+    np.testing.assert_allclose(np.degrees(target[0, :, 1]), [50, 4, 50, 4])
+    batch = walk_batch(MODEL, {"lift_time": 0.2}, dt=1e-3)
+    assert batch.gait.stance[0].tolist() == [0, 0, 1, 1]  # right stance, then left
+    assert batch.gait.switch_foot[0].tolist() == [-1, 1, -1, 0]  # reach ends on touchdown
+    assert batch.ep_hold_steps[0, 0] == 200
 
 
 def test_walkers_stand_on_the_ground_then_step_and_cycle():
-    run = run_walk({"stiffness_scale": [1.8], "damping_scale": [0.5], "push": [0.027],
-                    "stride_time": [1.18], "lead": [6.0], "torso_lean": [11.9],
-                    "speed0": [0.94], "ramp": [0.6]}, duration=1.5, dt=5e-4, record_every=20)
+    run = run_walk({}, duration=2.0, dt=5e-4, record_every=20)
     contact = foot_contacts(run.model, run.trajectory)
     early = run.trajectory.t < 0.1
     assert contact[0, early].any()  # starts (2 mm above) on the ground
     assert contact[0, :, 0].any() and contact[0, :, 1].any()  # both feet touch down
     assert (run.trajectory.ep_start_step[0] > 0).sum() >= 3  # the cycle advanced
     x = run.trajectory.q[0, :, MODEL.dof_index("base_x")]
-    assert np.nanmax(x) > 0.8  # it travels forward
+    assert np.nanmax(x) > 1.0  # it travels forward
+
+
+def test_the_balance_rule_keeps_a_pushed_walker_up():
+    """A walker shoved forward (30 % faster start) keeps walking with the balance rule and
+    falls with it switched off (same EPs otherwise)."""
+    speed = 1.3 * WALK_PARAMS["speed0"][0]
+    params = {"speed0": [speed, speed]}
+    for name, off in NO_BALANCE.items():
+        params[name] = [WALK_PARAMS[name][0], off]
+    runs = run_walk(params, duration=4.0, dt=5e-4, record_every=20)
+    status = runs.trajectory.status
+    assert status[0] in (0, 1) and runs.scores["steps"][0] >= 5
+    assert status[1] == 3  # fallen
 
 
 def test_a_limp_walker_is_flagged_fallen():
@@ -80,3 +112,29 @@ def test_short_contact_gaps_are_closed():
     closed = _close_gaps(on, 2)
     assert closed[0].tolist() == [True, True, True, True, True, False, False, False, False,
                                   True, False]
+
+
+@pytest.mark.slow
+def test_the_shipped_defaults_walk_like_a_person():
+    """Issue 3's walking check: with the shipped WALK_PARAMS the humanoid takes >= 20 steps
+    without falling at human speed, cadence and stance fraction, near the normative curves."""
+    run = run_walk({}, duration=15.0, dt=5e-4, record_every=10)
+    s = {k: float(np.asarray(v, dtype=float)[0]) for k, v in run.scores.items()}
+    assert run.trajectory.status[0] in (0, 1)  # not fallen, not diverged
+    assert s["steps"] >= 20
+    assert 0.8 <= s["speed"] <= 1.6
+    assert 90.0 <= s["cadence"] <= 130.0
+    assert 0.55 <= s["stance_fraction"] <= 0.68
+    assert s["flight_fraction"] == 0.0
+    assert s["joint_rmse"] < 12.0
+
+
+@pytest.mark.slow
+def test_a_stronger_push_runs_with_a_flight_phase_on_every_stride():
+    """Issue 3's running check: RUN_PARAMS (a stronger push than walking's) gives a flight
+    phase, both feet off the ground, on every stride for at least 10 strides."""
+    assert RUN_PARAMS["push"] > 3 * WALK_PARAMS["push"][0]
+    run = run_walk(RUN_PARAMS, duration=12.0, dt=5e-4, record_every=10)
+    s = run.scores
+    assert s["strides"][0] >= 10
+    assert s["flight_strides"][0] == s["strides"][0]

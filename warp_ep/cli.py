@@ -161,17 +161,19 @@ def _walk_options(fn):
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--out", default="outputs/walk", show_default=True, help="run folder to create")
 @click.option("--picture/--no-picture", default=True, help="a side-view strobe of walker 0")
-def walk(duration, dt, device, out, picture, **params):
+@click.option("--run", "running", is_flag=True, help="start from RUN_PARAMS (a stronger push: "
+              "running with a flight phase) instead of the walking defaults")
+def walk(duration, dt, device, out, picture, running, **params):
     """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
     contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
     run folder with contact forces; prints the gait measures of every walker. Defaults: the
     shipped WALK_PARAMS (found by `warp-ep walk-search`, docs/walking.md)."""
     from .runfolder import check_out_dir, walk_record, write_run
-    from .walk import run_walk
+    from .walk import RUN_PARAMS, run_walk
 
     try:
         check_out_dir(out)
-        values = {}
+        values = dict(RUN_PARAMS) if running else {}
         for name, text in params.items():
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
@@ -199,7 +201,8 @@ def walk(duration, dt, device, out, picture, **params):
                    f"{s['stance_fraction'][i]:.3f}, double support "
                    f"{s['double_support_fraction'][i]:.3f}, flight {s['flight_fraction'][i]:.3f}"
                    f"; RMSE vs normative hip {s['hip_rmse'][i]:.1f}, knee {s['knee_rmse'][i]:.1f},"
-                   f" ankle {s['ankle_rmse'][i]:.1f}, all {s['joint_rmse'][i]:.1f} deg")
+                   f" ankle {s['ankle_rmse'][i]:.1f}, all {s['joint_rmse'][i]:.1f} deg; strides "
+                   f"with a flight phase {int(s['flight_strides'][i])}/{int(s['strides'][i])}")
     click.echo(f"run folder: {folder}  (run.json, trajectory.npz"
                f"{', walk.png' if picture else ''})")
 
@@ -212,16 +215,23 @@ def walk(duration, dt, device, out, picture, **params):
 @click.option("--duration", type=float, default=8.0, show_default=True, help="s per walker")
 @click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
 @click.option("--seed", type=int, default=1, show_default=True)
-@click.option("--start", default=None, help="JSON file of parameters to start the mean from "
-              "(default: WALK_PARAMS)")
+@click.option("--start", default=None, help="JSON file of parameters (or an earlier search's "
+              "result) to start the mean from (default: walk_search.INITIAL_GUESS)")
+@click.option("--spread", type=float, default=0.25, show_default=True,
+              help="initial standard deviation, as a fraction of each search-box side")
 @click.option("--fixed", default=None, help="JSON object of parameters held fixed, e.g. "
               "'{\"push\": 0.05}'")
+@click.option("--scenario", "scenarios", multiple=True, help="a perturbation every candidate "
+              "must also survive, as a JSON object of factors, e.g. '{\"speed0\": 1.3}' "
+              "(repeatable; the cost is the worst case)")
+@click.option("--goal", type=click.Choice(["walk", "run"]), default="walk", show_default=True,
+              help="walk: human gait ranges; run: a flight phase on every stride")
 @click.option("--workers", type=int, default=1, show_default=True, help="CPU processes")
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--out", default="outputs/walk_search.json", show_default=True,
               help="JSON file for the best parameters, scores and history")
-def walk_search(generations, population, elite, duration, dt, seed, start, fixed, workers,
-                device, out):
+def walk_search(generations, population, elite, duration, dt, seed, start, spread, fixed,
+                scenarios, goal, workers, device, out):
     """Cross-entropy search for walking parameters (batched runs of the planar humanoid; the
     cost and the search box are in warp_ep/walk_search.py)."""
     import json
@@ -236,7 +246,9 @@ def walk_search(generations, population, elite, duration, dt, seed, start, fixed
         fixed_values = json.loads(fixed) if fixed else None
         result = cross_entropy_search(generations=generations, population=population,
                                       elite=elite, duration=duration, dt=dt, seed=seed,
-                                      start=start_values, fixed=fixed_values, workers=workers,
+                                      start=start_values, spread=spread, fixed=fixed_values,
+                                      goal=goal, workers=workers,
+                                      scenarios=[json.loads(c) for c in scenarios],
                                       device=device, log=click.echo)
     except WarpEPError as err:
         _fail(err)

@@ -185,26 +185,27 @@ def figures_3d(out: Path, model=None) -> list[Path]:
 
 
 def figures_8_9(out: Path) -> list[Path]:
-    """Fig. 8: the four EPs of one gait cycle; Fig. 9: the humanoid walking, two views (the
-    best walker of the walking search, which falls after about two strides: docs/walking.md)."""
+    """Fig. 8: the postures at the four EP switches of one gait cycle (the leg EPs are
+    state-dependent, kernels/gait.py); Fig. 9: the humanoid walking with the shipped defaults,
+    two views."""
     from .render import strobe
-    from .walk import SEARCH_BEST, _values, gait_eps, run_walk, standing_height
+    from .walk import run_walk
 
     model = get_model("humanoid-walk")
-    eps = gait_eps(model, _values(SEARCH_BEST, 1))[0]
-    eps[:, model.dof_index("base_z")] = 0.0
-    eps[:, model.dof_index("base_z")] = standing_height(model, eps)
-    p8 = out / "fig8_gait_eps.png"
-    strobe(model, eps, p8, spacing=0.7, title="Fig. 8: the four EPs of one walking cycle "
-           "(normative gait curves at 0, 25, 50, 75 % + lead)")
-    run = run_walk({k: [v] for k, v in SEARCH_BEST.items()}, duration=2.6, dt=5e-4,
-                   record_every=20)
+    run = run_walk({}, duration=6.0, dt=5e-4, record_every=20)
     traj = run.trajectory
-    frames = np.linspace(0, np.flatnonzero(np.isfinite(traj.q[0, :, 0]))[-1], 8).astype(int)
+    frame_steps = traj.record_every
+    starts = np.sort(traj.ep_start_step[0])  # the last cycle's four EP switches
+    postures = traj.q[0, np.minimum(starts // frame_steps, traj.q.shape[1] - 1)].copy()
+    postures[:, model.dof_index("base_x")] -= postures[0, model.dof_index("base_x")]
+    p8 = out / "fig8_gait_eps.png"
+    strobe(model, postures, p8, spacing=0.7, title="Fig. 8: postures at the four EP switches "
+           "of one walking cycle (lift-off, reach, mirrored)")
+    last = np.flatnonzero(np.isfinite(traj.q[0, :, 0]))[-1]
+    frames = np.linspace(0, min(last, int(3.0 / (traj.dt * frame_steps))), 8).astype(int)
     p9 = out / "fig9_walking.png"
     strobe(model, traj.q[0, frames], p9, view=["side", "iso"], times=traj.t[frames],
-           title="Fig. 9: walking, side and oblique views (best searched walker; it falls "
-                 "after ~2 strides)")
+           title="Fig. 9: walking with the shipped defaults, side and oblique views")
     return [p8, p9]
 
 

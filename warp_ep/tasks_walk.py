@@ -1,5 +1,6 @@
-"""Sweep task ``walk``: the planar humanoid walking with four EPs per cycle and a push-off
-(:mod:`warp_ep.walk`), scored for stability and gait human-likeness."""
+"""Sweep task ``walk``: the planar humanoid walking with four EPs per cycle, state-dependent leg
+EPs (the balance rule of ``kernels/gait.py``) and a push-off (:mod:`warp_ep.walk`), scored for
+stability and gait human-likeness."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ GAIT_OUTPUTS = {
     "stance_fraction": "right-foot contact fraction of the stride",
     "double_support_fraction": "both feet in contact, fraction of the stride",
     "flight_fraction": "neither foot in contact, fraction of the stride (running)",
+    "flight_strides": "right-leg strides with a flight phase (both feet off; running)",
     "joint_rmse": "hip/knee/ankle RMSE against the normative gait curves, degrees",
 }
 
@@ -54,4 +56,5 @@ def run_walk_task(params: dict, *, device: str = "cpu", seed: int = 0):
 WALK = register_task(Task(
     name="walk", params=_params(), outputs={**GAIT_OUTPUTS, "status": STATUS_DOC},
     run=run_walk_task, bytes_per_instance=512 * 1024,
-    doc="planar humanoid walking: 4 EPs per cycle on phase time, push-off at touchdown"))
+    doc="planar humanoid walking: 4 EPs per cycle on phase time and foot contact, "
+        "state-dependent leg EPs (balance rule), push-off at touchdown"))

@@ -35,38 +35,65 @@ from .errors import InputError
 from .gait_rule import build_gait_rule
 from .models import Model, get_model, kinematics
 from .scores import score_gait
+from .scores.gait import heel_strikes
 from .trajectory import Trajectory
 
 DEG = np.pi / 180.0
 
 #: walking parameters: name -> (default, low, high, doc)
 WALK_PARAMS = {
-    "stiffness_scale": (2.0, 0.05, 20.0, "factor on every spring's default K"),
-    "damping_scale": (1.0, 0.0, 20.0, "factor on every spring's default B"),
-    "lift_time": (0.25, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
-    "min_swing_time": (0.1, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
+    "stiffness_scale": (2.1, 0.05, 20.0, "factor on every spring's default K"),
+    "damping_scale": (1.59, 0.0, 20.0, "factor on every spring's default B"),
+    "lift_time": (0.326, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
+    "min_swing_time": (0.209, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
                        "touchdown ends it, s"),
-    "push": (0.01, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
-    "push_time": (0.1, 0.0, 0.5, "push-off duration, s"),
-    "swing_hip": (30.0, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
-    "swing_hip_late": (20.0, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
-    "c_d": (0.5, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
+    "push": (0.00317, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
+    "push_time": (0.135, 0.0, 0.5, "push-off duration, s"),
+    "swing_hip": (43.9, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
+    "swing_hip_late": (17.6, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
+    "c_d": (0.229, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
             "ankle, rad/m"),
-    "c_v": (0.2, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
-    "swing_knee": (60.0, 0.0, 120.0, "swing knee during lift-off, deg"),
-    "swing_knee_late": (5.0, 0.0, 120.0, "swing knee while reaching, deg"),
-    "swing_ankle": (0.0, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
-    "stance_knee": (5.0, 0.0, 60.0, "stance knee, deg"),
-    "stance_ankle": (5.0, -40.0, 20.0, "stance ankle, deg"),
-    "torso_lean": (5.0, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
-    "pelvis_pitch": (5.0, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
-    "pelvis_gain": (1.0, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
-    "pelvis_damping": (0.0, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
+    "c_v": (-0.296, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
+    "swing_knee": (54.8, 0.0, 120.0, "swing knee during lift-off, deg"),
+    "swing_knee_late": (4.97, 0.0, 120.0, "swing knee while reaching, deg"),
+    "swing_ankle": (10.7, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
+    "stance_knee": (5.14, 0.0, 60.0, "stance knee, deg"),
+    "stance_ankle": (3.32, -40.0, 20.0, "stance ankle, deg"),
+    "torso_lean": (8.15, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
+    "pelvis_pitch": (9.45, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
+    "pelvis_gain": (0.642, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
+    "pelvis_damping": (0.0305, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
     "arm_swing": (0.6, 0.0, 2.0, "shoulder flexion per degree of swing thigh angle"),
-    "speed0": (0.8, 0.0, 3.0, "initial forward speed, m/s"),
-    "lean": (3.0, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
+    "speed0": (0.692, 0.0, 3.0, "initial forward speed, m/s"),
+    "lean": (3.55, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
 }
 N_EPS = 4
+
+#: running (paper §III-B: a larger push gives running): a full parameter set found by
+#: `warp-ep walk-search --goal run` (docs/walking.md); its push is stronger than walking's
+RUN_PARAMS = {
+    "stiffness_scale": 2.17,
+    "damping_scale": 1.91,
+    "lift_time": 0.292,
+    "min_swing_time": 0.241,
+    "push": 0.0309,
+    "push_time": 0.171,
+    "swing_hip": 40.6,
+    "swing_hip_late": 28.1,
+    "c_d": -0.0677,
+    "c_v": -0.26,
+    "swing_knee": 64.0,
+    "swing_knee_late": 6.28,
+    "swing_ankle": 13.5,
+    "stance_knee": 4.92,
+    "stance_ankle": -1.28,
+    "torso_lean": 7.53,
+    "pelvis_pitch": 11.9,
+    "pelvis_gain": 0.788,
+    "pelvis_damping": 0.0646,
+    "speed0": 1.09,
+    "lean": 3.12,
+}
 
 
 def _values(params: dict, N: int) -> dict:
@@ -212,6 +239,17 @@ def _close_gaps(on: np.ndarray, gap: int) -> np.ndarray:
     return out
 
 
+def strides_with_flight(contacts: np.ndarray) -> np.ndarray:
+    """(N,) number of complete right-leg strides (heel strike to heel strike) that contain a
+    flight phase, a frame with both feet off the ground; ``contacts`` is (N, F, 2)."""
+    out = np.zeros(contacts.shape[0], dtype=np.int64)
+    for i, c in enumerate(contacts):
+        strikes = heel_strikes(c[:, 0])
+        airborne = ~c[:, 0] & ~c[:, 1]
+        out[i] = sum(bool(airborne[a:b].any()) for a, b in zip(strikes[:-1], strikes[1:]))
+    return out
+
+
 def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk",
              duration: float = 12.0, dt: float = 1e-3, record_every: int = 10,
              device: str = "cpu", precision: str = "float32", workers: int = 1,
@@ -229,6 +267,7 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     scores = score_gait(traj.t, np.nan_to_num(angles), contacts, np.nan_to_num(pelvis_x))
     fell = traj.status == 3
     scores["fell"] = fell.astype(float)
+    scores["flight_strides"] = strides_with_flight(contacts)
     last = np.array([np.flatnonzero(np.isfinite(traj.q[i, :, 0]))[-1] for i in range(len(traj))])
     scores["time_walked"] = traj.t[last]
     scores["status"] = traj.status
