@@ -118,7 +118,7 @@ def test_short_contact_gaps_are_closed():
 def test_the_shipped_defaults_walk_like_a_person():
     """Issue 3's walking check: with the shipped WALK_PARAMS the humanoid takes >= 20 steps
     without falling at human speed, cadence and stance fraction, near the normative curves."""
-    run = run_walk({}, duration=15.0, dt=5e-4, record_every=10)
+    run = run_walk({}, duration=15.0, dt=5e-4, record_every=1)
     s = {k: float(np.asarray(v, dtype=float)[0]) for k, v in run.scores.items()}
     assert run.trajectory.status[0] in (0, 1)  # not fallen, not diverged
     assert s["steps"] >= 20
@@ -133,8 +133,26 @@ def test_the_shipped_defaults_walk_like_a_person():
 def test_a_stronger_push_runs_with_a_flight_phase_on_every_stride():
     """Issue 3's running check: RUN_PARAMS (a stronger push than walking's) gives a flight
     phase, both feet off the ground, on every stride for at least 10 strides."""
-    assert RUN_PARAMS["push"] > 3 * WALK_PARAMS["push"][0]
-    run = run_walk(RUN_PARAMS, duration=12.0, dt=5e-4, record_every=10)
+    assert RUN_PARAMS["push"] > 5 * WALK_PARAMS["push"][0]
+    run = run_walk(RUN_PARAMS, duration=15.0, dt=5e-4, record_every=1)
     s = run.scores
     assert s["strides"][0] >= 10
     assert s["flight_strides"][0] == s["strides"][0]
+
+
+def test_a_flight_phase_needs_both_feet_off_long_enough():
+    from warp_ep.walk import strides_with_flight
+
+    frame = 0.01
+    right = np.array([0, 1, 1, 1, 0, 0, 0, 0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0, 1], dtype=bool)
+    left = np.array([0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0], dtype=bool)
+    contacts = np.stack([right, left], axis=-1)[None]
+    # strides [1, 10) and [10, 19): both-off runs of 2 frames (20 ms) each, then 2 and 2
+    assert strides_with_flight(contacts, frame, min_flight=0.02)[0] == 2
+    assert strides_with_flight(contacts, frame, min_flight=0.03)[0] == 0
+    left[8:10] = True  # the first stride's late gap closes; its early one (frames 4-5) stays
+    contacts = np.stack([right, left], axis=-1)[None]
+    assert strides_with_flight(contacts, frame, min_flight=0.02)[0] == 2
+    left[4:6] = True
+    contacts = np.stack([right, left], axis=-1)[None]
+    assert strides_with_flight(contacts, frame, min_flight=0.02)[0] == 1

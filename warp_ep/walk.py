@@ -42,57 +42,58 @@ DEG = np.pi / 180.0
 
 #: walking parameters: name -> (default, low, high, doc)
 WALK_PARAMS = {
-    "stiffness_scale": (2.1, 0.05, 20.0, "factor on every spring's default K"),
+    "stiffness_scale": (2.12, 0.05, 20.0, "factor on every spring's default K"),
     "damping_scale": (1.59, 0.0, 20.0, "factor on every spring's default B"),
-    "lift_time": (0.326, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
-    "min_swing_time": (0.209, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
+    "lift_time": (0.325, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
+    "min_swing_time": (0.175, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
                        "touchdown ends it, s"),
-    "push": (0.00317, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
-    "push_time": (0.135, 0.0, 0.5, "push-off duration, s"),
-    "swing_hip": (43.9, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
-    "swing_hip_late": (17.6, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
-    "c_d": (0.229, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
+    "push": (0.00363, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
+    "push_time": (0.122, 0.0, 0.5, "push-off duration, s"),
+    "swing_hip": (41.9, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
+    "swing_hip_late": (15.2, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
+    "c_d": (0.292, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
             "ankle, rad/m"),
-    "c_v": (-0.296, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
-    "swing_knee": (54.8, 0.0, 120.0, "swing knee during lift-off, deg"),
-    "swing_knee_late": (4.97, 0.0, 120.0, "swing knee while reaching, deg"),
-    "swing_ankle": (10.7, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
-    "stance_knee": (5.14, 0.0, 60.0, "stance knee, deg"),
-    "stance_ankle": (3.32, -40.0, 20.0, "stance ankle, deg"),
-    "torso_lean": (8.15, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
-    "pelvis_pitch": (9.45, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
-    "pelvis_gain": (0.642, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
-    "pelvis_damping": (0.0305, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
+    "c_v": (-0.276, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
+    "swing_knee": (53.3, 0.0, 120.0, "swing knee during lift-off, deg"),
+    "swing_knee_late": (1.86, 0.0, 120.0, "swing knee while reaching, deg"),
+    "swing_ankle": (11.6, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
+    "stance_knee": (3.91, 0.0, 60.0, "stance knee, deg"),
+    "stance_ankle": (3.43, -40.0, 20.0, "stance ankle, deg"),
+    "torso_lean": (9.95, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
+    "pelvis_pitch": (8.64, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
+    "pelvis_gain": (0.569, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
+    "pelvis_damping": (0.0182, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
     "arm_swing": (0.6, 0.0, 2.0, "shoulder flexion per degree of swing thigh angle"),
-    "speed0": (0.692, 0.0, 3.0, "initial forward speed, m/s"),
-    "lean": (3.55, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
+    "speed0": (0.556, 0.0, 3.0, "initial forward speed, m/s"),
+    "lean": (3.68, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
 }
 N_EPS = 4
 
-#: running (paper §III-B: a larger push gives running): a full parameter set found by
-#: `warp-ep walk-search --goal run` (docs/walking.md); its push is stronger than walking's
+#: running (paper §III-B: a larger push gives running): found by `warp-ep walk-search --goal
+#: run` (docs/walking.md): a push 9 times the walking push (32.8 mm for 0.12 s), stiffer springs,
+#: a short lift-off and more forward lean; a flight phase of >= 40 ms on every stride
 RUN_PARAMS = {
-    "stiffness_scale": 2.17,
-    "damping_scale": 1.91,
-    "lift_time": 0.292,
-    "min_swing_time": 0.241,
-    "push": 0.0309,
-    "push_time": 0.171,
-    "swing_hip": 40.6,
-    "swing_hip_late": 28.1,
-    "c_d": -0.0677,
-    "c_v": -0.26,
-    "swing_knee": 64.0,
-    "swing_knee_late": 6.28,
-    "swing_ankle": 13.5,
-    "stance_knee": 4.92,
-    "stance_ankle": -1.28,
-    "torso_lean": 7.53,
-    "pelvis_pitch": 11.9,
-    "pelvis_gain": 0.788,
-    "pelvis_damping": 0.0646,
-    "speed0": 1.09,
-    "lean": 3.12,
+    "stiffness_scale": 2.65,
+    "damping_scale": 2.4,
+    "lift_time": 0.0931,
+    "min_swing_time": 0.153,
+    "push": 0.0328,
+    "push_time": 0.119,
+    "swing_hip": 32.6,
+    "swing_hip_late": 28.2,
+    "c_d": -0.143,
+    "c_v": -0.287,
+    "swing_knee": 60.0,
+    "swing_knee_late": 4.46,
+    "swing_ankle": 7.17,
+    "stance_knee": 9.74,
+    "stance_ankle": -4.25,
+    "torso_lean": 12.8,
+    "pelvis_pitch": 10.9,
+    "pelvis_gain": 1.29,
+    "pelvis_damping": 0.0724,
+    "speed0": 1.62,
+    "lean": 3.96,
 }
 
 
@@ -210,20 +211,39 @@ class WalkRun:
     options: dict
 
 
-def foot_contacts(model: Model, traj: Trajectory, min_gap: float = 0.05) -> np.ndarray:
+def foot_contacts(model: Model, traj: Trajectory, min_gap: float = 0.05,
+                  min_touch: float = 0.02, chatter: float = 0.01) -> np.ndarray:
     """(N, F, 2) bool: right foot, left foot on the ground (heel or toe carries > 1 N).
 
-    A foot bouncing on touchdown leaves the ground for a few milliseconds; gaps shorter than
+    The penalty contact chatters: a loaded foot's force drops to zero for single time steps,
+    and a toe grazing the ground at lift-off touches in 1 ms contacts, which a recording
+    samples at random. So that the events do not depend on the recording rate: gaps up to
+    ``chatter`` seconds are closed, then touches shorter than ``min_touch`` are dropped; then a
+    foot bouncing on touchdown leaves the ground for a few milliseconds, and gaps shorter than
     ``min_gap`` seconds are closed so that one touchdown counts as one heel strike."""
     names = list(model.contact_names)
     force = np.nan_to_num(traj.contact_force)
     frame_dt = float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else 1.0
-    gap = int(np.ceil(min_gap / frame_dt))
+    frames = lambda seconds: int(np.ceil(seconds / frame_dt - 1e-9))  # noqa: E731
     feet = []
     for side in ("r", "l"):
         k = [names.index(f"{side}_heel"), names.index(f"{side}_toe")]
-        feet.append(_close_gaps(force[:, :, k].sum(axis=-1) > 1.0, gap))
+        on = force[:, :, k].sum(axis=-1) > 1.0
+        on = _close_gaps(on, frames(chatter) - 1) if frames(chatter) > 1 else on
+        on = _drop_short(on, frames(min_touch))
+        feet.append(_close_gaps(on, frames(min_gap)))
     return np.stack(feet, axis=-1)
+
+
+def _drop_short(on: np.ndarray, frames: int) -> np.ndarray:
+    """Clear runs of True shorter than ``frames`` frames (N, F)."""
+    out = on.copy()
+    for i in range(on.shape[0]):
+        edges = np.diff(np.concatenate(([0], on[i].astype(np.int8), [0])))
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+            if b - a < frames:
+                out[i, a:b] = False
+    return out
 
 
 def _close_gaps(on: np.ndarray, gap: int) -> np.ndarray:
@@ -239,14 +259,25 @@ def _close_gaps(on: np.ndarray, gap: int) -> np.ndarray:
     return out
 
 
-def strides_with_flight(contacts: np.ndarray) -> np.ndarray:
+#: shortest both-feet-off interval that counts as a flight phase, s (a person's running flight
+#: lasts about 0.1 s; shorter gaps are a foot leaving just before the other lands)
+MIN_FLIGHT = 0.04
+
+
+def strides_with_flight(contacts: np.ndarray, frame_dt: float,
+                        min_flight: float = MIN_FLIGHT) -> np.ndarray:
     """(N,) number of complete right-leg strides (heel strike to heel strike) that contain a
-    flight phase, a frame with both feet off the ground; ``contacts`` is (N, F, 2)."""
+    flight phase: both feet off the ground for at least ``min_flight`` seconds without a break;
+    ``contacts`` is (N, F, 2) sampled every ``frame_dt`` seconds."""
+    need = max(1, int(np.ceil(min_flight / frame_dt - 1e-9)))
     out = np.zeros(contacts.shape[0], dtype=np.int64)
     for i, c in enumerate(contacts):
         strikes = heel_strikes(c[:, 0])
-        airborne = ~c[:, 0] & ~c[:, 1]
-        out[i] = sum(bool(airborne[a:b].any()) for a, b in zip(strikes[:-1], strikes[1:]))
+        airborne = (~c[:, 0] & ~c[:, 1]).astype(np.int8)
+        for a, b in zip(strikes[:-1], strikes[1:]):
+            edges = np.diff(np.concatenate(([0], airborne[a:b], [0])))
+            runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+            out[i] += bool(runs.size and runs.max() >= need)
     return out
 
 
@@ -267,7 +298,8 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     scores = score_gait(traj.t, np.nan_to_num(angles), contacts, np.nan_to_num(pelvis_x))
     fell = traj.status == 3
     scores["fell"] = fell.astype(float)
-    scores["flight_strides"] = strides_with_flight(contacts)
+    frame_dt = float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else dt
+    scores["flight_strides"] = strides_with_flight(contacts, frame_dt)
     last = np.array([np.flatnonzero(np.isfinite(traj.q[i, :, 0]))[-1] for i in range(len(traj))])
     scores["time_walked"] = traj.t[last]
     scores["status"] = traj.status

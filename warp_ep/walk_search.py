@@ -77,12 +77,14 @@ def gait_cost(scores: dict, duration: float) -> np.ndarray:
 
 
 #: running: the push goes up to the top of its range (the rest of the box as for walking)
-RUN_BOX = {**SEARCH_BOX, "push": (0.01, 0.1), "push_time": (0.05, 0.4), "speed0": (0.8, 3.0)}
+RUN_BOX = {**SEARCH_BOX, "push": (0.01, 0.1), "push_time": (0.05, 0.4), "speed0": (0.8, 3.0),
+           "lift_time": (0.05, 0.5)}
 
 
 def running_cost(scores: dict, duration: float) -> np.ndarray:
     """Lower is better: 10-20 for a fall, then the strides without a flight phase (both feet
-    off the ground) and a shortfall from 10 strides with flight."""
+    off the ground for at least walk.MIN_FLIGHT), a shortfall from 10 strides with flight, and
+    a run's stance fraction (below 0.45) and speed (above 1.2 m/s)."""
     walked = np.nan_to_num(np.asarray(scores["time_walked"], dtype=float)) / duration
     fell = np.asarray(scores["status"]) >= 2
     strides = np.maximum(np.asarray(scores["strides"], dtype=float), 0.0)
@@ -90,6 +92,8 @@ def running_cost(scores: dict, duration: float) -> np.ndarray:
     missing = strides - flights
     return np.where(fell, 10.0 + 10.0 * (1.0 - walked), 0.0) + 0.5 * missing \
         + 0.5 * np.maximum(10.0 - flights, 0.0) \
+        + _outside(scores["stance_fraction"], 0.0, 0.45, 0.1) \
+        + _outside(scores["speed"], 1.2, 10.0, 0.4) \
         + 0.01 * np.nan_to_num(np.asarray(scores["joint_rmse"], dtype=float), nan=60.0)
 
 
