@@ -161,12 +161,14 @@ def _walk_options(fn):
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--out", default="outputs/walk", show_default=True, help="run folder to create")
 @click.option("--picture/--no-picture", default=True, help="a side-view strobe of walker 0")
+@click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32",
+              show_default=True, help="float64 for walks beyond ~25 m (docs/walking.md)")
 @click.option("--record-every", type=int, default=1, show_default=True,
               help="record every N-th time step (1: every step; the contact events and gait "
                    "measures are exact at 1)")
 @click.option("--run", "running", is_flag=True, help="start from RUN_PARAMS (a stronger push: "
               "running with a flight phase) instead of the walking defaults")
-def walk(duration, dt, device, out, picture, record_every, running, **params):
+def walk(duration, dt, device, out, picture, precision, record_every, running, **params):
     """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
     contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
     run folder with contact forces; prints the gait measures of every walker. Defaults: the
@@ -181,7 +183,7 @@ def walk(duration, dt, device, out, picture, record_every, running, **params):
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
         run = run_walk(values, duration=duration, dt=dt, device=device,
-                       record_every=record_every)
+                       record_every=record_every, precision=precision)
 
         def draw(folder):
             from .render import strobe
