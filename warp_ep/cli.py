@@ -230,6 +230,8 @@ def walk(duration, dt, device, out, picture, precision, record_every, running, *
 @click.option("--scenario", "scenarios", multiple=True, help="a perturbation every candidate "
               "must also survive, as a JSON object of factors, e.g. '{\"speed0\": 1.3}' "
               "(repeatable; the cost is the worst case)")
+@click.option("--rmse-slope", type=float, default=0.2, show_default=True,
+              help="walking cost per degree of joint RMSE above 9 deg")
 @click.option("--goal", type=click.Choice(["walk", "run"]), default="walk", show_default=True,
               help="walk: human gait ranges; run: a flight phase on every stride")
 @click.option("--workers", type=int, default=1, show_default=True, help="CPU processes")
@@ -237,7 +239,7 @@ def walk(duration, dt, device, out, picture, precision, record_every, running, *
 @click.option("--out", default="outputs/walk_search.json", show_default=True,
               help="JSON file for the best parameters, scores and history")
 def walk_search(generations, population, elite, duration, dt, seed, start, spread, fixed,
-                scenarios, goal, workers, device, out):
+                scenarios, rmse_slope, goal, workers, device, out):
     """Cross-entropy search for walking parameters (batched runs of the planar humanoid; the
     cost and the search box are in warp_ep/walk_search.py)."""
     import json
@@ -255,6 +257,7 @@ def walk_search(generations, population, elite, duration, dt, seed, start, sprea
                                       start=start_values, spread=spread, fixed=fixed_values,
                                       goal=goal, workers=workers,
                                       scenarios=[json.loads(c) for c in scenarios],
+                                      rmse_slope=rmse_slope,
                                       device=device, log=click.echo)
     except WarpEPError as err:
         _fail(err)

@@ -61,7 +61,10 @@ def _outside(x, low, high, scale):
     return np.where(np.isfinite(d), np.minimum(d, 3.0), 3.0)
 
 
-def gait_cost(scores: dict, duration: float) -> np.ndarray:
+RMSE_SLOPE = 0.2  # cost per degree of joint RMSE above RMSE_TARGET_DEG
+
+
+def gait_cost(scores: dict, duration: float, rmse_slope: float = RMSE_SLOPE) -> np.ndarray:
     """Lower is better: 10-20 for a fall (earlier is worse), plus the gait terms: the
     distance outside each of TARGET_RANGES, the joint RMSE (mostly above RMSE_TARGET_DEG) and
     any flight phase."""
@@ -72,7 +75,7 @@ def gait_cost(scores: dict, duration: float) -> np.ndarray:
         cost = cost + _outside(scores[name], low, high, scale)
     rmse = np.nan_to_num(np.asarray(scores["joint_rmse"], dtype=float), nan=60.0)
     flight = np.nan_to_num(np.asarray(scores["flight_fraction"], dtype=float), nan=0.0)
-    return cost + np.maximum(rmse - RMSE_TARGET_DEG, 0.0) / 5.0 + 0.02 * rmse \
+    return cost + rmse_slope * np.maximum(rmse - RMSE_TARGET_DEG, 0.0) + 0.02 * rmse \
         + FLIGHT_WEIGHT * flight
 
 
@@ -104,7 +107,8 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
                          duration: float = 8.0, dt: float = 5e-4, seed: int = 0,
                          start: dict | None = None, spread: float = 0.25, workers: int = 1,
                          device: str = "cpu", fixed: dict | None = None, goal: str = "walk",
-                         scenarios: list | None = None, log=print) -> dict:
+                         scenarios: list | None = None, rmse_slope: float = RMSE_SLOPE,
+                         log=print) -> dict:
     """Run the loop; returns the best parameters, their cost and scores, and the history.
 
     ``scenarios``: perturbations every candidate must survive, each a dict of factors on its
@@ -141,7 +145,9 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
                                     for case in cases]) for k, v in params.items()}
         run = run_walk(batch, duration=duration, dt=dt, record_every=20, workers=workers,
                        device=device)
-        all_costs = cost_fn(run.scores, duration).reshape(len(cases), population)
+        costed = cost_fn(run.scores, duration, rmse_slope) if goal == "walk" else \
+            cost_fn(run.scores, duration)
+        all_costs = costed.reshape(len(cases), population)
         cost = all_costs.max(axis=0)
         run.scores = {k: np.asarray(v)[:population] for k, v in run.scores.items()}
         order = np.argsort(cost)
@@ -167,7 +173,7 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
     best["mean"] = {n: float(low[k] + mean[k] * (high[k] - low[k])) for k, n in enumerate(names)}
     best["settings"] = dict(generations=generations, population=population, elite=elite,
                             duration=duration, dt=dt, seed=seed, spread=spread, fixed=fixed,
-                            goal=goal, scenarios=scenarios)
+                            goal=goal, scenarios=scenarios, rmse_slope=rmse_slope)
     return best
 
 
