@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .errors import WarpEPError
+from .errors import InputError, WarpEPError
 
 REACH_KEYS = {"model", "targets", "K", "B", "T", "duration", "dt", "integrator",
               "record_every", "precision", "device", "workers", "rest_mode", "spring_mode",
@@ -166,9 +166,12 @@ def _walk_options(fn):
 @click.option("--record-every", type=int, default=1, show_default=True,
               help="record every N-th time step (1: every step; the contact events and gait "
                    "measures are exact at 1)")
+@click.option("--params", "params_file", default=None,
+              help="JSON file of walking parameters (or a walk-search result) to start from")
 @click.option("--run", "running", is_flag=True, help="start from RUN_PARAMS (a stronger push: "
               "running with a flight phase) instead of the walking defaults")
-def walk(duration, dt, device, out, picture, precision, record_every, running, **params):
+def walk(duration, dt, device, out, picture, precision, record_every, params_file, running,
+         **params):
     """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
     contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
     run folder with contact forces; prints the gait measures of every walker. Defaults: the
@@ -179,6 +182,15 @@ def walk(duration, dt, device, out, picture, precision, record_every, running, *
     try:
         check_out_dir(out)
         values = dict(RUN_PARAMS) if running else {}
+        if params_file:
+            import json
+            from pathlib import Path
+
+            path = Path(params_file)
+            if not path.is_file():
+                raise InputError("params", params_file, "no such file")
+            loaded = json.loads(path.read_text())
+            values.update(loaded.get("params", loaded))
         for name, text in params.items():
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
@@ -203,7 +215,7 @@ def walk(duration, dt, device, out, picture, precision, record_every, running, *
     for i in range(len(run.batch)):
         click.echo(f"walker {i}: {'fell' if s['fell'][i] else 'walking'} after "
                    f"{s['time_walked'][i]:.2f} s; steps {int(s['steps'][i])}, speed "
-                   f"{s['speed'][i]:.2f} m/s, cadence {s['cadence'][i]:.0f} steps/min, stance "
+                   f"{s['speed'][i]:.2f} m/s, cadence {s['cadence'][i]:.1f} steps/min, stance "
                    f"{s['stance_fraction'][i]:.3f}, double support "
                    f"{s['double_support_fraction'][i]:.3f}, flight {s['flight_fraction'][i]:.3f}"
                    f"; RMSE vs normative hip {s['hip_rmse'][i]:.1f}, knee {s['knee_rmse'][i]:.1f},"
