@@ -96,3 +96,16 @@ def test_walk_writes_a_run_folder_with_contact_forces(tmp_path):
     assert np.nanmax(traj["contact_force"][0][:, feet]) > 100.0  # the feet carry the body
     bad = run_cli("walk", "--push", "-1", "--out", str(tmp_path / "bad"), check=False)
     assert bad.returncode == 2 and "walk.push[0]=-1.0" in bad.stderr
+
+
+def test_walk_takes_parameters_from_a_search_result_file(tmp_path):
+    params = tmp_path / "best.json"
+    params.write_text(json.dumps({"params": {"c_d": 0.4, "push": 0.007}, "cost": 1.0}))
+    out = tmp_path / "walk"
+    run_cli("walk", "--params", str(params), "--c-v", "-0.2", "--duration", "0.5",
+            "--out", str(out), "--no-picture")
+    walk = json.loads((out / "run.json").read_text())["instances"][0]["walk"]
+    assert walk["c_d"] == 0.4 and walk["push"] == 0.007 and walk["c_v"] == -0.2
+    bad = run_cli("walk", "--params", str(tmp_path / "none.json"), "--out",
+                  str(tmp_path / "bad"), check=False)
+    assert bad.returncode == 2 and "no such file" in bad.stderr
