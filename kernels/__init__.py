@@ -7,7 +7,8 @@ source serves both precisions: every module is a factory taking the scalar type,
 Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
 (Eq. 4-6), ``contacts`` (ground), ``free_body`` (the grasped cylinder, Newton-Euler),
 ``object_contacts`` (hand-cylinder, cylinder-table), ``dynamics`` (ABA, Eq. 7), ``statics``
-(rest lengths, gravity), ``step`` (EP schedule and ramp, Eq. 8, integrators, recorder),
+(rest lengths, gravity), ``gait`` (state-dependent walking EPs), ``step`` (EP schedule and
+ramp, Eq. 8, integrators, recorder),
 ``planning`` (Eq. 1-3).
 """
 
@@ -21,6 +22,7 @@ from .contacts import make_contacts
 from .dynamics import make_dynamics
 from .free_body import make_free_body
 from .object_contacts import make_object_contacts
+from .gait import make_gait
 from .kinematics import make_kinematics
 from .planning import make_planning
 from .spatial import make_spatial, make_types
@@ -47,12 +49,14 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     contacts = make_contacts(types, spatial, structs, kin, object_contacts)
     dyn = make_dynamics(types, spatial, structs, kin, springs, contacts)
     statics = make_statics(types, spatial, structs, kin, springs)
-    step = make_step(types, spatial, structs, kin, dyn, contacts, free_body, object_contacts)
+    gait = make_gait(types, spatial, structs, kin, contacts)
+    step = make_step(types, spatial, structs, kin, dyn, contacts, free_body, object_contacts,
+                     gait)
     planning = make_planning(types, spatial, structs, kin, statics)
     return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
                            kinematics=kin, springs=springs, contacts=contacts, dynamics=dyn,
                            free_body=free_body, object_contacts=object_contacts,
-                           statics=statics,
+                           statics=statics, gait=gait,
                            step=step, planning=planning)
 
 

@@ -60,7 +60,8 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
 
     @T.kernel("planning")
     def torres_zipser(m: ModelArrays, target: wp.array(dtype=vec3),
-                      planned: wp.array(dtype=wp.int32), beta0: scalar, tol: scalar, s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
+                      planned: wp.array(dtype=wp.int32), beta0: scalar, tol: scalar,
+                      s: Scratch, w: PlanWork, q: wp.array2d(dtype=scalar),
                       path: wp.array3d(dtype=scalar), n_iters: wp.array(dtype=wp.int32),
                       residual: wp.array(dtype=scalar)):
         """Eq. 2 from the posture already in q; path[i, k] is the posture after k steps."""

@@ -83,11 +83,13 @@ def test_reach_with_the_humanoid_in_3d(tmp_path):
 
 def test_walk_writes_a_run_folder_with_contact_forces(tmp_path):
     out = tmp_path / "walk"
-    proc = run_cli("walk", "--duration", "1.0", "--out", str(out), "--no-picture")
+    proc = run_cli("walk", "--duration", "2.0", "--out", str(out), "--no-picture")
     assert "run folder" in proc.stdout
+    for measure in ("steps", "speed", "cadence", "stance", "RMSE vs normative hip"):
+        assert measure in proc.stdout  # the gait measures are printed
     meta = json.loads((out / "run.json").read_text())
     assert meta["task"] == "walk" and meta["model"]["name"] == "humanoid-walk"
-    assert set(meta["instances"][0]["walk"]) >= {"push", "stride_time"}
+    assert set(meta["instances"][0]["walk"]) >= {"push", "lift_time", "c_d", "c_v"}
     traj = np.load(out / "trajectory.npz")
     assert traj["q"].shape[2] == 36
     feet = [meta["contact_names"].index(n) for n in ("r_heel", "l_heel")]
@@ -132,3 +134,16 @@ def test_humanoid_reaches_over_a_table_with_a_via_point(tmp_path):
     bad = run_cli("reach", "--model", "humanoid", "--obstacle", "1,2,3", "--out",
                   str(tmp_path / "bad"), check=False)
     assert bad.returncode == 2 and "cx,cy,cz,sx,sy,sz" in bad.stderr
+
+
+def test_walk_takes_parameters_from_a_search_result_file(tmp_path):
+    params = tmp_path / "best.json"
+    params.write_text(json.dumps({"params": {"c_d": 0.4, "push": 0.007}, "cost": 1.0}))
+    out = tmp_path / "walk"
+    run_cli("walk", "--params", str(params), "--c-v", "-0.2", "--duration", "0.5",
+            "--out", str(out), "--no-picture")
+    walk = json.loads((out / "run.json").read_text())["instances"][0]["walk"]
+    assert walk["c_d"] == 0.4 and walk["push"] == 0.007 and walk["c_v"] == -0.2
+    bad = run_cli("walk", "--params", str(tmp_path / "none.json"), "--out",
+                  str(tmp_path / "bad"), check=False)
+    assert bad.returncode == 2 and "no such file" in bad.stderr

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .errors import WarpEPError
+from .errors import InputError, WarpEPError
 
 REACH_KEYS = {"model", "targets", "K", "B", "T", "duration", "dt", "integrator",
               "record_every", "precision", "device", "workers", "rest_mode", "spring_mode",
@@ -151,36 +151,56 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
 
 def _walk_options(fn):
     """One --NAME option per walking parameter of warp_ep.walk (comma lists: one walker each)."""
-    from .walk import SEARCH_BEST, WALK_PARAMS
+    from .walk import WALK_PARAMS
 
     for name, (default, low, high, doc) in reversed(list(WALK_PARAMS.items())):
-        shown = SEARCH_BEST.get(name, default)
         fn = click.option(f"--{name.replace('_', '-')}", name, default=None,
-                          help=f"{doc} [{low}..{high}; default {shown}]")(fn)
+                          help=f"{doc} [{low}..{high}; default {default}]")(fn)
     return fn
 
 
 @main.command()
 @_walk_options
-@click.option("--duration", type=float, default=6.0, show_default=True, help="s")
+@click.option("--duration", type=float, default=15.0, show_default=True, help="s")
 @click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--out", default="outputs/walk", show_default=True, help="run folder to create")
 @click.option("--picture/--no-picture", default=True, help="a side-view strobe of walker 0")
-def walk(duration, dt, device, out, picture, **params):
-    """Walk the planar humanoid (four gait EPs per cycle, push-off at touchdown) and write a
-    run folder with contact forces. Defaults: the best walker of sweeps/walk_search.toml
-    (it falls after about two strides: docs/walking.md)."""
+@click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32",
+              show_default=True, help="float64 for walks beyond ~25 m (docs/walking.md)")
+@click.option("--record-every", type=int, default=1, show_default=True,
+              help="record every N-th time step (1: every step; the contact events and gait "
+                   "measures are exact at 1)")
+@click.option("--params", "params_file", default=None,
+              help="JSON file of walking parameters (or a walk-search result) to start from")
+@click.option("--run", "running", is_flag=True, help="start from RUN_PARAMS (a stronger push: "
+              "running with a flight phase) instead of the walking defaults")
+def walk(duration, dt, device, out, picture, precision, record_every, params_file, running,
+         **params):
+    """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
+    contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
+    run folder with contact forces; prints the gait measures of every walker. Defaults: the
+    shipped WALK_PARAMS (found by `warp-ep walk-search`, docs/walking.md)."""
     from .runfolder import check_out_dir, walk_record, write_run
-    from .walk import SEARCH_BEST, run_walk
+    from .walk import RUN_PARAMS, run_walk
 
     try:
         check_out_dir(out)
-        values = dict(SEARCH_BEST)
+        values = dict(RUN_PARAMS) if running else {}
+        if params_file:
+            import json
+            from pathlib import Path
+
+            path = Path(params_file)
+            if not path.is_file():
+                raise InputError("params", params_file, "no such file")
+            loaded = json.loads(path.read_text())
+            values.update(loaded.get("params", loaded))
         for name, text in params.items():
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
-        run = run_walk(values, duration=duration, dt=dt, device=device, record_every=20)
+        run = run_walk(values, duration=duration, dt=dt, device=device,
+                       record_every=record_every, precision=precision)
 
         def draw(folder):
             from .render import strobe
@@ -196,8 +216,16 @@ def walk(duration, dt, device, out, picture, **params):
     except WarpEPError as err:
         _fail(err)
     s = run.scores
-    click.echo(f"{len(run.batch)} walker(s): {int(s['fell'].sum())} fell; time walked "
-               f"{np.round(s['time_walked'], 2).tolist()} s; steps {s['steps'].tolist()}")
+    click.echo(f"{len(run.batch)} walker(s): {int(s['fell'].sum())} fell")
+    for i in range(len(run.batch)):
+        click.echo(f"walker {i}: {'fell' if s['fell'][i] else 'walking'} after "
+                   f"{s['time_walked'][i]:.2f} s; steps {int(s['steps'][i])}, speed "
+                   f"{s['speed'][i]:.2f} m/s, cadence {s['cadence'][i]:.1f} steps/min, stance "
+                   f"{s['stance_fraction'][i]:.3f}, double support "
+                   f"{s['double_support_fraction'][i]:.3f}, flight {s['flight_fraction'][i]:.3f}"
+                   f"; RMSE vs normative hip {s['hip_rmse'][i]:.1f}, knee {s['knee_rmse'][i]:.1f},"
+                   f" ankle {s['ankle_rmse'][i]:.1f}, all {s['joint_rmse'][i]:.1f} deg; strides "
+                   f"with a flight phase {int(s['flight_strides'][i])}/{int(s['strides'][i])}")
     click.echo(f"run folder: {folder}  (run.json, trajectory.npz"
                f"{', walk.png' if picture else ''})")
 
@@ -254,6 +282,60 @@ def grasp(duration, dt, device, workers, out, picture, **params):
                f"{np.round(s['peak_grip'], 1).tolist()} N")
     click.echo(f"run folder: {folder}  (run.json, trajectory.npz"
                f"{', grasp.png, grasp_forces.png' if picture else ''})")
+
+
+@main.command("walk-search")
+@click.option("--generations", type=int, default=12, show_default=True)
+@click.option("--population", type=int, default=128, show_default=True,
+              help="walkers per generation (one batch)")
+@click.option("--elite", type=int, default=16, show_default=True)
+@click.option("--duration", type=float, default=8.0, show_default=True, help="s per walker")
+@click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
+@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--start", default=None, help="JSON file of parameters (or an earlier search's "
+              "result) to start the mean from (default: walk_search.INITIAL_GUESS)")
+@click.option("--spread", type=float, default=0.25, show_default=True,
+              help="initial standard deviation, as a fraction of each search-box side")
+@click.option("--fixed", default=None, help="JSON object of parameters held fixed, e.g. "
+              "'{\"push\": 0.05}'")
+@click.option("--scenario", "scenarios", multiple=True, help="a perturbation every candidate "
+              "must also survive, as a JSON object of factors, e.g. '{\"speed0\": 1.3}' "
+              "(repeatable; the cost is the worst case)")
+@click.option("--rmse-slope", type=float, default=0.2, show_default=True,
+              help="walking cost per degree of joint RMSE above 9 deg")
+@click.option("--goal", type=click.Choice(["walk", "run"]), default="walk", show_default=True,
+              help="walk: human gait ranges; run: a flight phase on every stride")
+@click.option("--workers", type=int, default=1, show_default=True, help="CPU processes")
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--out", default="outputs/walk_search.json", show_default=True,
+              help="JSON file for the best parameters, scores and history")
+def walk_search(generations, population, elite, duration, dt, seed, start, spread, fixed,
+                scenarios, rmse_slope, goal, workers, device, out):
+    """Cross-entropy search for walking parameters (batched runs of the planar humanoid; the
+    cost and the search box are in warp_ep/walk_search.py)."""
+    import json
+    from pathlib import Path
+
+    from .walk_search import cross_entropy_search, write_result
+
+    try:
+        start_values = json.loads(Path(start).read_text()) if start else None
+        if start_values and "params" in start_values:
+            start_values = start_values["params"]
+        fixed_values = json.loads(fixed) if fixed else None
+        result = cross_entropy_search(generations=generations, population=population,
+                                      elite=elite, duration=duration, dt=dt, seed=seed,
+                                      start=start_values, spread=spread, fixed=fixed_values,
+                                      goal=goal, workers=workers,
+                                      scenarios=[json.loads(c) for c in scenarios],
+                                      rmse_slope=rmse_slope,
+                                      device=device, log=click.echo)
+    except WarpEPError as err:
+        _fail(err)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    write_result(result, out)
+    click.echo(f"best cost {result['cost']:.3f}: {json.dumps(result['params'])}")
+    click.echo(f"written: {out}")
 
 
 def random_reachable_targets(model, n: int, seed: int) -> np.ndarray:
