@@ -119,3 +119,16 @@ def test_body_major_layout_is_bit_identical_for_a_grasp():
     for name in ("q", "qd", "object_pose", "object_force", "hand_force"):
         np.testing.assert_array_equal(getattr(strided.trajectory, name),
                                       getattr(plain.trajectory, name), err_msg=name)
+
+
+def test_body_major_layout_is_bit_identical_for_the_walking_rule():
+    """The state-dependent gait EPs (kernels/gait.py) with ground contact, in the CUDA layout."""
+    from warp_ep.walk import run_walk
+
+    kw = dict(duration=0.8, dt=5e-4, record_every=20)
+    plain = run_walk({"speed0": [0.9, 1.1]}, **kw)
+    with sim.forced_layout("body-major"):
+        strided = run_walk({"speed0": [0.9, 1.1]}, **kw)
+    for name in ("q", "qd", "contact_force"):
+        np.testing.assert_array_equal(getattr(strided.trajectory, name),
+                                      getattr(plain.trajectory, name), err_msg=name)
