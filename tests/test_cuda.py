@@ -97,3 +97,21 @@ def test_cuda_layouts_are_bit_identical():
     assert np.isfinite(a.q).all() and np.nanmax(a.contact_force) > 0
     for name in ("q", "qd", "energy", "contact_force", "status"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), name)
+
+
+def test_cuda_walking_rule_and_grasp_match_cpu_float64():
+    """The state-dependent gait EPs with ground contact, and the grasp (free cylinder, object
+    contacts), on the GPU against the CPU in float64 (both are contact-rich: compared over a
+    short run where the two stay on the same branch)."""
+    from warp_ep.grasp import run_grasp
+    from warp_ep.walk import run_walk
+
+    kw = dict(duration=1.0, dt=5e-4, record_every=20, precision="float64")
+    cpu = run_walk({"speed0": [0.9, 1.0, 1.1]}, device="cpu", **kw)
+    gpu = run_walk({"speed0": [0.9, 1.0, 1.1]}, device="cuda", **kw)
+    assert np.abs(cpu.trajectory.q - gpu.trajectory.q).max() < 1e-6
+    kw = dict(duration=1.5, precision="float64")
+    cpu = run_grasp({"finger_k_scale": [4.0, 8.0]}, device="cpu", **kw)
+    gpu = run_grasp({"finger_k_scale": [4.0, 8.0]}, device="cuda", **kw)
+    assert np.abs(cpu.trajectory.q - gpu.trajectory.q).max() < 1e-6
+    assert np.abs(cpu.trajectory.object_pose - gpu.trajectory.object_pose).max() < 1e-6
