@@ -1,8 +1,11 @@
 """Scores of point-to-point reaches: stability and human-likeness (pure NumPy).
 
-``score_reach`` takes a batch of hand trajectories and returns one array per score. Each instance
-is scored on its own (a Python loop over instances), so a diverged instance gets NaN and can
-never change another instance's numbers.
+``score_reach`` takes a batch of hand trajectories and returns one array per score. The batch is
+scored with array operations over the instance axis (``reach_batch.py``), each instance over its
+own movement window; an instance's numbers depend on that instance alone, so a diverged instance
+gets NaN and can never change another instance's numbers. The definitions are those of the
+single-trajectory functions of ``smoothness.py`` and :func:`movement_window_indices`; the
+per-instance reference (``tests/reach_reference.py``) checks that the two agree.
 
 Movement window
 ---------------
@@ -34,17 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .smoothness import (
-    MINJERK_PEAK_MEAN_RATIO,
-    check_time,
-    count_speed_peaks,
-    ldlj,
-    ldlj_speed,
-    minjerk_speed,
-    sparc,
-    speed,
-    trapezoid,
-)
+from .reach_batch import MIN_PEAK_SPEED, score_batch
+from .smoothness import check_time, speed
 
 REACH_SCORE_DOCS = {
     "final_error": "distance from the hand to the target at the last frame (m)",
@@ -67,8 +61,8 @@ REACH_SCORE_DOCS = {
     "peak_speed": "peak hand speed over the whole trajectory (m/s)",
 }
 _INT_SCORES = ("speed_peaks",)
-#: a peak speed below this (m/s) means the hand never moved
-MIN_PEAK_SPEED = 1e-6
+#: instances scored together (bounds the memory: about 30 arrays of (F, CHUNK) floats live at a time; small chunks stay in cache)
+CHUNK = 256
 
 
 def score_reach(
@@ -126,28 +120,31 @@ def score_reach(
         else np.asarray(target, dtype=float)
     if target.shape != (n, dims):
         raise InputError("target", target.shape, f"must have shape ({n}, {dims}) or ({dims},)")
-    windows = _window_times(movement_window, n)
+    windows = _window_spec(movement_window, n)
 
     out = {name: np.full(n, np.nan) for name in REACH_SCORE_DOCS}
     for name in _INT_SCORES:
         out[name] = np.full(n, -1, dtype=np.int64)
-    for i in range(n):
-        if not (np.all(np.isfinite(hand[i])) and np.all(np.isfinite(target[i]))):
-            continue  # diverged: keep the NaN / -1 fill
-        scores = _score_one(
-            t, hand[i], target[i], windows[i], settle_tol, onset_threshold, rest_fraction,
-            peak_fraction, peak_prominence,
+    finite = np.flatnonzero(np.isfinite(hand).all(axis=(1, 2)) & np.isfinite(target).all(axis=1))
+    for begin in range(0, finite.size, CHUNK):  # diverged instances keep the NaN / -1 fill
+        rows = finite[begin : begin + CHUNK]
+        scores = score_batch(
+            t, hand[rows], target[rows], windows if isinstance(windows, str) else windows[rows],
+            settle_tol=settle_tol, onset_threshold=onset_threshold, rest_fraction=rest_fraction,
+            peak_fraction=peak_fraction, peak_prominence=peak_prominence,
         )
-        for name, value in scores.items():
-            out[name][i] = value
+        for name, values in scores.items():
+            out[name][rows] = values
     return out
 
 
-def _window_times(movement_window, n: int) -> list:
-    if movement_window is None or (isinstance(movement_window, str)
-                                   and movement_window == "threshold"):
-        return [movement_window] * n
+def _window_spec(movement_window, n: int):
+    """``"detect"``, ``"threshold"`` or an (n, 2) array of ``(t_on, t_off)``."""
+    if movement_window is None:
+        return "detect"
     if isinstance(movement_window, str):
+        if movement_window == "threshold":
+            return movement_window
         raise InputError("movement_window", movement_window,
                          "must be None, 'threshold', (t_on, t_off) or an (N, 2) array")
     w = np.asarray(movement_window, dtype=float)
@@ -156,7 +153,7 @@ def _window_times(movement_window, n: int) -> list:
     if w.shape != (n, 2) or np.any(w[:, 1] <= w[:, 0]):
         raise InputError("movement_window", movement_window,
                          f"must be (t_on, t_off) or an ({n}, 2) array with t_off > t_on")
-    return [tuple(row) for row in w]
+    return w
 
 
 def movement_window_indices(
@@ -191,64 +188,6 @@ def movement_window_indices(
         j += 1
     offset = j if j < last_step else last_step + 1
     return int(onset), int(offset)
-
-
-def _score_one(t, x, target, window_times, settle_tol, onset_threshold, rest_fraction,
-               peak_fraction, peak_prominence) -> dict:
-    """All reach scores of one finite trajectory ``x`` (F, D)."""
-    v = speed(t, x)
-    distance = np.sqrt(np.sum((x - target) ** 2, axis=1))
-    scores = {"final_error": distance[-1], "peak_speed": np.max(v)}
-
-    outside = np.nonzero(distance > settle_tol)[0]
-    if outside.size == 0:
-        scores["settling_time"] = 0.0
-    elif outside[-1] < distance.size - 1:
-        scores["settling_time"] = t[outside[-1] + 1] - t[0]
-
-    start_to_target = target - x[0]
-    reach_length = np.sqrt(np.sum(start_to_target**2))
-    if reach_length > 0.0:
-        past = (x - target) @ (start_to_target / reach_length)
-        scores["overshoot"] = max(0.0, float(np.max(past)))
-
-    if window_times is None or isinstance(window_times, str):
-        rest = None if window_times == "threshold" else rest_fraction
-        on, off = movement_window_indices(t, x, onset_threshold, rest)
-    else:
-        on = int(np.searchsorted(t, window_times[0]))
-        off = int(np.searchsorted(t, window_times[1], side="right")) - 1
-    if on < 0 or off - on < 3:
-        scores["speed_peaks"] = 0
-        return scores  # no movement: shape measures stay NaN
-
-    window = slice(on, off + 1)
-    tw, xw, vw = t[window], x[window], v[window]
-    duration = tw[-1] - tw[0]
-    chord = xw[-1] - xw[0]
-    chord_length = float(np.sqrt(np.sum(chord**2)))
-    scores["movement_time"] = duration
-    scores["onset_time"] = tw[0]
-    scores["speed_peaks"] = count_speed_peaks(
-        vw, height_fraction=peak_fraction, min_prominence=peak_prominence
-    )
-    peak_index = int(np.argmax(vw))
-    scores["peak_mean_speed_ratio"] = vw[peak_index] / (trapezoid(vw, tw) / duration)
-    scores["peak_time_fraction"] = (tw[peak_index] - tw[0]) / duration
-    scores["ldlj_speed"] = ldlj_speed(t, v, window)
-    scores["sparc"] = sparc(vw, 1.0 / (t[1] - t[0]))
-    if chord_length > 0.0:
-        path = np.sum(np.sqrt(np.sum(np.diff(xw, axis=0) ** 2, axis=1)))
-        scores["path_length_ratio"] = path / chord_length
-        rel = xw - xw[0]
-        along = rel @ (chord / chord_length)
-        perp = rel - along[:, None] * (chord / chord_length)
-        scores["linearity_index"] = np.max(np.sqrt(np.sum(perp**2, axis=1))) / chord_length
-        reference = minjerk_speed(tw, chord_length, duration, t0=tw[0])
-        rmse = np.sqrt(np.mean((vw - reference) ** 2))
-        scores["minjerk_rmse"] = rmse / (MINJERK_PEAK_MEAN_RATIO * chord_length / duration)
-        scores["ldlj"] = ldlj(t, x, window)
-    return scores
 
 
 # ----------------------------------------------------------------------------------------------
