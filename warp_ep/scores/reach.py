@@ -61,7 +61,8 @@ REACH_SCORE_DOCS = {
     "peak_speed": "peak hand speed over the whole trajectory (m/s)",
 }
 _INT_SCORES = ("speed_peaks",)
-#: instances scored together (bounds the memory: about 30 arrays of (F, CHUNK) floats live at a time; small chunks stay in cache)
+#: instances scored together: a few dozen (F, CHUNK) arrays live at a time, small enough for the
+#: caches
 CHUNK = 256
 
 
@@ -128,6 +129,8 @@ def score_reach(
     finite = np.flatnonzero(np.isfinite(hand).all(axis=(1, 2)) & np.isfinite(target).all(axis=1))
     for begin in range(0, finite.size, CHUNK):  # diverged instances keep the NaN / -1 fill
         rows = finite[begin : begin + CHUNK]
+        if rows[-1] - rows[0] == rows.size - 1:  # consecutive: a view instead of a copy
+            rows = slice(rows[0], rows[-1] + 1)
         scores = score_batch(
             t, hand[rows], target[rows], windows if isinstance(windows, str) else windows[rows],
             settle_tol=settle_tol, onset_threshold=onset_threshold, rest_fraction=rest_fraction,

@@ -52,6 +52,15 @@ def _norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(_sum_sq(a))
 
 
+def _minus(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a_k - b_k`` for positions ``a`` (D, F, n) and one point per column ``b`` (D, n), plane by
+    plane (numpy broadcasts over a middle axis much more slowly)."""
+    out = np.empty_like(a)
+    for k in range(a.shape[0]):
+        np.subtract(a[k], b[k], out=out[k])
+    return out
+
+
 def _gradient(a: np.ndarray, step) -> np.ndarray:
     """``np.gradient`` along the frame axis (-2): ``(a_{i+1} - a_{i-1}) / (2 dt)`` inside,
     ``(a_1 - a_0) / dt`` and ``(a_{F-1} - a_{F-2}) / dt`` at the ends (same operations as
@@ -256,19 +265,27 @@ def sparc_batch(v_window, length, sample_rate: float, *, pad_levels: int = 4,
         freq, chirp, kernel = _chirp_kernel(int(size), float(sample_rate), float(max_cutoff),
                                             frames)
         spectrum = np.fft.fft(rows[g] * chirp, kernel.size, axis=1)
-        magnitude = np.abs(np.fft.ifft(spectrum * kernel, axis=1)[:, : freq.size])
+        y = np.fft.ifft(spectrum * kernel, axis=1)[:, : freq.size]
+        magnitude = np.sqrt(y.real**2 + y.imag**2)
         top = magnitude.max(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             magnitude /= top[:, None]
             above = magnitude >= amp_threshold
             lo = np.argmax(above, axis=1)
             hi = freq.size - 1 - np.argmax(above[:, ::-1], axis=1)
+            band = slice(0, max(int(hi.max()), 1) + 1)  # no row's band goes further
+            freq, magnitude = freq[band], magnitude[:, band]
             arc = np.sqrt((np.diff(freq) / (freq[hi] - freq[lo])[:, None]) ** 2
                           + np.diff(magnitude, axis=1) ** 2)
         k = np.arange(freq.size - 1)
-        arc = -np.sum(np.where((k >= lo[:, None]) & (k < hi[:, None]), arc, 0.0), axis=1)
+        arc = -np.cumsum(arc * ((k >= lo[:, None]) & (k < hi[:, None])), axis=1)[:, -1]
         out[g] = np.where((top > 0.0) & above.any(axis=1) & (hi > lo), arc, np.nan)
     return out
+
+
+def _fft_size(need: int) -> int:
+    """The smallest ``2^a``, ``3 2^a``, ``5 2^a`` or ``7 2^a`` of at least ``need`` (fast FFTs)."""
+    return min(m << max(0, int(np.ceil(np.log2(need / m)))) for m in (1, 3, 5, 7))
 
 
 @functools.lru_cache(maxsize=16)
@@ -283,7 +300,7 @@ def _chirp_kernel(nfft: int, sample_rate: float, max_cutoff: float, frames: int)
     """
     freq = np.arange(nfft // 2 + 1) * (sample_rate / nfft)
     freq = freq[freq <= max_cutoff]
-    size = 1 << int(np.ceil(np.log2(frames + freq.size - 1)))
+    size = _fft_size(frames + freq.size - 1)
     j = np.arange(frames)
     chirp = np.exp(-1j * np.pi / nfft * (j * j % (2 * nfft)))  # exact phase reduction
     m = np.arange(-(frames - 1), freq.size)
@@ -307,9 +324,10 @@ def score_batch(t, hand, target, windows, *, settle_tol, onset_threshold, rest_f
     n = hand.shape[0]
     step, dt = spacing(t), np.diff(t)
     x = np.ascontiguousarray(hand.transpose(2, 1, 0))  # (D, F, n)
-    v = _norm(_gradient(x, step))
+    velocity = _gradient(x, step)
+    v = _norm(velocity)
     peak = np.max(v, axis=0)
-    to_target = x - target.T[:, None, :]
+    to_target = _minus(x, target.T)
     distance = _norm(to_target)
     out = {name: np.full(n, np.nan) for name in _WINDOW_SCORES}
     out.update(final_error=distance[-1], peak_speed=peak,
@@ -327,8 +345,8 @@ def score_batch(t, hand, target, windows, *, settle_tol, onset_threshold, rest_f
     if not valid.any():
         return out
     r = slice(None) if valid.all() else np.flatnonzero(valid)
-    scores = window_scores(t, dt, step, x[:, :, r], v[:, r], step_length[:, r], on[r], off[r],
-                           peak_fraction, peak_prominence)
+    scores = window_scores(t, dt, step, x[:, :, r], velocity[:, :, r], v[:, r], step_length[:, r],
+                           on[r], off[r], peak_fraction, peak_prominence)
     for name, values in scores.items():
         out[name][r] = values
     return out
@@ -362,9 +380,10 @@ def overshoot(x, to_target, target):
     return np.where(reach_length > 0.0, np.maximum(0.0, np.max(past, axis=0)), np.nan)
 
 
-def window_scores(t, dt, step, x, v, step_length, on, off, peak_fraction,
+def window_scores(t, dt, step, x, velocity, v, step_length, on, off, peak_fraction,
                   peak_prominence) -> dict[str, np.ndarray]:
-    """The scores over each column's window ``[on, off]`` (at least 4 samples)."""
+    """The scores over each column's window ``[on, off]`` (at least 4 samples); ``velocity`` is
+    ``np.gradient`` of the positions ``x`` (D, F, n), ``v`` its norm."""
     frames, n = v.shape
     cols = np.arange(n)
     inside = _window_mask(on, off, frames)
@@ -389,8 +408,8 @@ def window_scores(t, dt, step, x, v, step_length, on, off, peak_fraction,
         if moved.any():
             m = slice(None) if moved.all() else np.flatnonzero(moved)
             chord_scores = _chord_scores(
-                t, dt, step, x[:, :, m], v[:, m], step_length[:, m], on[m], inside[:, m],
-                pairs[:, m], chord[:, m], chord_length[m], duration[m])
+                t, dt, step, x[:, :, m], velocity[:, :, m], v[:, m], step_length[:, m], on[m],
+                inside[:, m], pairs[:, m], chord[:, m], chord_length[m], duration[m])
             for name, values in chord_scores.items():
                 scores[name][m] = values
     return scores
@@ -400,22 +419,23 @@ def window_scores(t, dt, step, x, v, step_length, on, off, peak_fraction,
 _CHORD_SCORES = ("path_length_ratio", "linearity_index", "minjerk_rmse", "ldlj")
 
 
-def _chord_scores(t, dt, step, x, v, step_length, on, inside, pairs, chord, chord_length,
-                  duration) -> dict[str, np.ndarray]:
+def _chord_scores(t, dt, step, x, velocity, v, step_length, on, inside, pairs, chord,
+                  chord_length, duration) -> dict[str, np.ndarray]:
     """``path_length_ratio = sum |x_{i+1} - x_i| / |D|``, ``linearity_index = max |(x - x_on)
     - ((x - x_on) . e) e| / |D|`` with ``e = D / |D|``, ``minjerk_rmse``, ``ldlj``."""
     e = chord / chord_length
-    rel = x - x[:, on, np.arange(x.shape[2])][:, None, :]
+    rel = _minus(x, x[:, on, np.arange(x.shape[2])])
     along = rel[0] * e[0]
     for k in range(1, len(e)):
         along += rel[k] * e[k]
-    rel -= along * e[:, None, :]  # now the part across the chord
-    across = _norm(rel)
+    for k in range(len(e)):  # now the part across the chord
+        rel[k] -= along * e[k]
+    across2 = _sum_sq(rel)  # max sqrt = sqrt max: one square root per column
     return {
         "path_length_ratio": _sum_frames(_masked(step_length, pairs)) / chord_length,
-        "linearity_index": np.max(_masked(across, inside), axis=0) / chord_length,
+        "linearity_index": np.sqrt(np.max(_masked(across2, inside), axis=0)) / chord_length,
         "minjerk_rmse": minjerk_rmse_batch(t, v, on, inside, chord_length, duration),
-        "ldlj": ldlj_batch(x, step, dt, pairs, duration, _sum_sq(chord)),
+        "ldlj": ldlj_batch(velocity, step, dt, pairs, duration, _sum_sq(chord)),
     }
 
 
@@ -428,10 +448,11 @@ def minjerk_rmse_batch(t, v, on, inside, amplitude, duration):
     return np.sqrt(mean2) / (MINJERK_PEAK_MEAN_RATIO * amplitude / duration)
 
 
-def ldlj_batch(x, step, dt, pairs, duration, amplitude2):
+def ldlj_batch(velocity, step, dt, pairs, duration, amplitude2):
     """``LDLJ = -ln(T^5 / |D|^2 int_window |x'''|^2 dt)``; jerk by three ``np.gradient`` of the
-    whole trajectory (the window edges get central differences); NaN if a factor is 0."""
-    jerk = _gradient(_gradient(_gradient(x, step), step), step)
+    whole trajectory (the window edges get central differences; the first one is ``velocity``);
+    NaN if a factor is 0."""
+    jerk = _gradient(_gradient(velocity, step), step)
     integral = window_trapezoid(_sum_sq(jerk), dt, pairs)
     ok = (amplitude2 > 0.0) & (integral > 0.0)
     return np.where(ok, -np.log(duration**5 / amplitude2 * integral), np.nan)
