@@ -39,8 +39,9 @@ MIN_PEAK_SPEED = 1e-6
 # small helpers (arrays are time-major: frames on axis -2 of positions, axis 0 of the rest)
 
 
-def _sum_sq(a: np.ndarray) -> np.ndarray:
-    """``sum_k a_k^2`` over the first axis (coordinates), in ``np.sum(a**2, axis=-1)``'s order."""
+def _sum_sq(a) -> np.ndarray:
+    """``sum_k a_k^2`` over the first axis (coordinates; or a list of planes), in the order of
+    ``np.sum(a**2, axis=-1)``."""
     total = a[0] * a[0]
     for plane in a[1:]:
         total += plane * plane
@@ -421,16 +422,21 @@ _CHORD_SCORES = ("path_length_ratio", "linearity_index", "minjerk_rmse", "ldlj")
 
 def _chord_scores(t, dt, step, x, velocity, v, step_length, on, inside, pairs, chord,
                   chord_length, duration) -> dict[str, np.ndarray]:
-    """``path_length_ratio = sum |x_{i+1} - x_i| / |D|``, ``linearity_index = max |(x - x_on)
-    - ((x - x_on) . e) e| / |D|`` with ``e = D / |D|``, ``minjerk_rmse``, ``ldlj``."""
+    """``path_length_ratio = sum |x_{i+1} - x_i| / |D|``, ``linearity_index = max |r - (r . e) e|
+    / |D|`` with ``r = x - x_on`` and ``e = D / |D|``, ``minjerk_rmse``, ``ldlj``.
+
+    The distance from the chord is computed as ``|r x e|`` (the same for a unit ``e``; in 2-D
+    ``|r_0 e_1 - r_1 e_0|``), equal to the projection form to rounding; ``max_i sqrt(a_i) =
+    sqrt(max_i a_i)``, so one square root per column.
+    """
     e = chord / chord_length
-    rel = _minus(x, x[:, on, np.arange(x.shape[2])])
-    along = rel[0] * e[0]
-    for k in range(1, len(e)):
-        along += rel[k] * e[k]
-    for k in range(len(e)):  # now the part across the chord
-        rel[k] -= along * e[k]
-    across2 = _sum_sq(rel)  # max sqrt = sqrt max: one square root per column
+    r = _minus(x, x[:, on, np.arange(x.shape[2])])
+    if len(e) == 2:
+        across2 = r[0] * e[1] - r[1] * e[0]
+        across2 *= across2
+    else:
+        across2 = _sum_sq([r[(k + 1) % 3] * e[(k + 2) % 3] - r[(k + 2) % 3] * e[(k + 1) % 3]
+                           for k in range(3)])
     return {
         "path_length_ratio": _sum_frames(_masked(step_length, pairs)) / chord_length,
         "linearity_index": np.sqrt(np.max(_masked(across2, inside), axis=0)) / chord_length,
