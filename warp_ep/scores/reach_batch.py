@@ -13,10 +13,13 @@ in the same order (a sum over the coordinates is ``(x0 + x1) + x2`` as ``np.sum`
 derivatives are ``np.gradient``'s formulas), so speeds, distances, derivatives and every
 discrete decision -- window ends, settling sample, speed peaks -- are bit for bit the same. Sums
 over a window (integrals, path length, mean) are sums over the whole frame axis with zeros
-outside the window, and projections are written out instead of BLAS ``@``: these differ from
-the single-trajectory numbers by rounding only (about 1e-16 relative). SPARC's spectrum is a
-chirp transform instead of one long FFT (see :func:`sparc_batch`), equal to about 1e-15. A row's
-numbers depend on that row alone, never on the rest of the batch.
+outside the window, and the distance from the chord is a cross product instead of a BLAS
+projection: these differ from the single-trajectory numbers by rounding only (about 1e-16
+relative). SPARC's spectrum is a chirp transform instead of one long FFT (:func:`sparc_batch`),
+equal to about 1e-15, so its band edges are the same unless a spectral bin lies within 1e-15 of
+the 5 % threshold. A row's numbers depend on that row alone, never on the rest of the batch:
+sums over frames always add frame after frame (:func:`_sum_frames`), and no BLAS product (whose
+rounding can depend on the matrix shape) is used.
 
 Layout: time-major. Positions are one (D, F, n) array (coordinate, frame, instance) and per-frame
 quantities (F, n), so differences along time are differences of contiguous rows and sums over
@@ -99,7 +102,7 @@ def _masked(y: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 def window_trapezoid(y: np.ndarray, dt: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """Trapezoidal integral over each column's window, ``sum_i (y_i + y_{i+1}) / 2 (t_{i+1} - t_i)``.
+    """Trapezoidal integral over each column's window: ``sum_i (y_i + y_{i+1}) / 2 dt_i``.
 
     ``y`` is (F, n), ``dt = diff(t)`` (F - 1,), ``pairs`` (F - 1, n) marks the steps ``i -> i+1``
     inside the window.
@@ -143,7 +146,7 @@ def detected_windows(v, peak, step_speed, onset_threshold, rest_fraction):
 
 
 def explicit_windows(t, times):
-    """Window samples of given ``(t_on, t_off)`` rows: first ``t_i >= t_on``, last ``t_i <= t_off``."""
+    """Window samples of ``(t_on, t_off)`` rows: the first ``t_i >= t_on``, the last ``<= t_off``."""
     return np.searchsorted(t, times[:, 0]), np.searchsorted(t, times[:, 1], side="right") - 1
 
 

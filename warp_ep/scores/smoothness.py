@@ -1,7 +1,8 @@
 """Speed, smoothness measures and the minimum-jerk reference (pure NumPy).
 
-Every function here works on ONE trajectory (no batch axis); ``reach.py`` loops over instances so
-that one diverged instance can never change the numbers of another.
+Every function here works on ONE trajectory (no batch axis): these are the definitions.
+``score_reach`` computes the same numbers for a whole batch at once with the array versions in
+``reach_batch.py`` (equal to about 1e-15; ``tests/test_scores_batch.py`` checks it).
 
 Sources (see ``REFERENCES.md`` of the project notes):
 
