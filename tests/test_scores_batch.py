@@ -146,6 +146,15 @@ def test_still_hands_and_targets_on_the_start_match_reference():
     check(t, hand[:1], target[:1])  # a batch of one
 
 
+@pytest.mark.parametrize("frames", [3, 4, 5, 7])
+def test_few_frames_and_empty_batches_match_reference(frames):
+    t, hand, target = spring_reaches(20, 3, seed=frames, frames=frames, substeps=50)
+    hand, target = hand[2:], target[2:]  # rows 0-1 overflow, where the reference itself fails
+    for window in WINDOWS[:2] + [(0.0, 1.0)]:
+        check(t, hand, target, movement_window=window)
+    check(t, hand[:0], target[:0])
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), dims=st.sampled_from([2, 3]), noise=st.floats(0.0, 3e-3),
        window=st.sampled_from(WINDOWS))
