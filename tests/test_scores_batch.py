@@ -172,8 +172,8 @@ def test_simulated_arm_reaches_match_reference():
     from warp_ep.reach import run_reach
 
     rng = np.random.default_rng(5)
-    n = 96
-    K = np.exp(rng.uniform(np.log(20.0), np.log(2e4), (n, 1)))
+    n = 256
+    K = np.exp(rng.uniform(np.log(20.0), np.log(1e7), (n, 1)))  # the stiffest ones diverge
     B = np.exp(rng.uniform(np.log(0.01), np.log(100.0), (n, 1)))
     B[::7] = 0.0
     targets = rng.uniform([0.25, -0.45], [0.55, 0.05], (n, 2))
@@ -185,6 +185,8 @@ def test_simulated_arm_reaches_match_reference():
     target = np.asarray(run.batch.labels["target"])[:, axes]
     got = check(traj.t, hand, target)
     assert_same_scores({k: run.scores[k] for k in got}, got)
+    assert (got["speed_peaks"] == -1).sum() > 10 and np.isfinite(got["settling_time"]).sum() > 10
+    assert (got["speed_peaks"] > 1).sum() > 10 and (got["overshoot"] > 0.01).sum() > 10
 
 
 @pytest.fixture(scope="module")
