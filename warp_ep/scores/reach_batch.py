@@ -269,7 +269,8 @@ def sparc_batch(v_window, length, sample_rate: float, *, pad_levels: int = 4,
         freq, chirp, kernel = _chirp_kernel(int(size), float(sample_rate), float(max_cutoff),
                                             frames)
         spectrum = np.fft.fft(rows[g] * chirp, kernel.size, axis=1)
-        y = np.fft.ifft(spectrum * kernel, axis=1)[:, : freq.size]
+        spectrum *= kernel
+        y = np.fft.ifft(spectrum, axis=1, out=spectrum)[:, : freq.size]
         magnitude = np.sqrt(y.real**2 + y.imag**2)
         top = magnitude.max(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
