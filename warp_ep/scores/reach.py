@@ -63,7 +63,7 @@ REACH_SCORE_DOCS = {
 _INT_SCORES = ("speed_peaks",)
 #: instances scored together: a few dozen (F, CHUNK) arrays live at a time, small enough for the
 #: caches
-CHUNK = 256
+CHUNK = 128
 
 
 def score_reach(
