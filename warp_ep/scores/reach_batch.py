@@ -161,7 +161,7 @@ def _window_mask(on, off, frames: int) -> np.ndarray:
 
 
 def count_speed_peaks_batch(v, on, off, *, height_fraction: float = 0.1,
-                            min_prominence: float = 0.02) -> np.ndarray:
+                            min_prominence: float = 0.02, v_peak=None) -> np.ndarray:
     """``count_speed_peaks(v[on[i]:off[i] + 1, i])`` for every column ``i`` of a speed (F, n).
 
     A peak is a local maximum of the window's speed (a plateau counts once; one touching a window
@@ -173,10 +173,11 @@ def count_speed_peaks_batch(v, on, off, *, height_fraction: float = 0.1,
     is the same test in floating point too, because rounding is monotonic: ``a - max(b, c) =
     min(a - b, a - c)`` and ``a - min_j b_j = max_j (a - b_j)``. Most candidates decide at the
     neighbouring samples (array operations over the whole batch); the rest walk on together,
-    one sample per pass (:func:`_walk_finds_drop`).
+    one sample per pass (:func:`_walk_finds_drop`). ``v_peak`` may be passed if known.
     """
     frames, n = v.shape
-    v_peak = np.max(_masked(v, _window_mask(on, off, frames)), axis=0)  # v >= 0
+    if v_peak is None:
+        v_peak = np.max(_masked(v, _window_mask(on, off, frames)), axis=0)  # v >= 0
     drop = min_prominence * v_peak
     mid = v[1:-1]
     rise, fall = mid - v[:-2], mid - v[2:]  # v_i - v_{i-1}, v_i - v_{i+1} for i = 1 .. F-2
@@ -202,11 +203,15 @@ def count_speed_peaks_batch(v, on, off, *, height_fraction: float = 0.1,
         keep[k] = lower
         frame, col, flat, first, last, height, p = (
             a[keep] for a in (frame, col, flat, first, last, height, p))
+    # one walk to the right for each, one to the left where the left neighbour did not decide
     prominent = left_ok[frame - 1, col]
     k = np.flatnonzero(~prominent)
-    prominent[k] = _walk_finds_drop(v_flat, flat[k] - n, first[k], -n, height[k], p[k])
-    k = np.flatnonzero(prominent)
-    prominent[k] = _walk_finds_drop(v_flat, flat[k] + n, last[k], n, height[k], p[k])
+    found = _walk_finds_drop(
+        v_flat, np.concatenate([flat + n, flat[k] - n]), np.concatenate([last, first[k]]),
+        np.repeat([n, -n], [flat.size, k.size]), np.concatenate([height, height[k]]),
+        np.concatenate([p, p[k]]))
+    prominent[k] = found[flat.size :]
+    prominent &= found[: flat.size]
     counts += np.bincount(col[prominent], minlength=n)
     return np.where(v_peak > 0.0, counts, 0).astype(np.int64)
 
@@ -217,11 +222,12 @@ def _walk_finds_drop(v_flat, start, stop, step, height, drop):
     found = np.zeros(start.size, dtype=bool)
     live, j = np.arange(start.size), start
     while live.size:
-        vj, h = v_flat[j], height[live]
-        deep = h - vj >= drop[live]
+        vj = v_flat[j]
+        deep = height - vj >= drop
         found[live[deep]] = True
-        go = ~deep & ~(vj > h) & (j != stop[live])
-        live, j = live[go], j[go] + step
+        go = ~deep & ~(vj > height) & (j != stop)
+        live, j, stop, step, height, drop = (a[go] for a in (live, j, stop, step, height, drop))
+        j = j + step
     return found
 
 
@@ -399,7 +405,7 @@ def window_scores(t, dt, step, x, velocity, v, step_length, on, off, peak_fracti
     i_peak = np.where(v_peak > 0.0, np.argmax(v_window, axis=0), on)  # first maximum
     scores = {"movement_time": duration, "onset_time": t[on]}
     scores["speed_peaks"] = count_speed_peaks_batch(
-        v, on, off, height_fraction=peak_fraction, min_prominence=peak_prominence)
+        v, on, off, height_fraction=peak_fraction, min_prominence=peak_prominence, v_peak=v_peak)
     chord = x[:, off, cols] - x[:, on, cols]
     chord_length = _norm(chord)
     with np.errstate(invalid="ignore", divide="ignore"):
