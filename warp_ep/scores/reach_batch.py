@@ -97,8 +97,11 @@ def _sum_frames(y: np.ndarray) -> np.ndarray:
 
 
 def _masked(y: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """``y`` where ``mask``, 0 elsewhere (a product when ``y`` is finite: faster than where)."""
-    return y * mask if np.isfinite(y).all() else np.where(mask, y, 0.0)
+    """``y`` where ``mask``, 0 elsewhere: a product (faster than ``np.where``) when every ``y`` is
+    finite, which its sum being finite shows."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        finite = np.isfinite(np.sum(y))
+    return y * mask if finite else np.where(mask, y, 0.0)
 
 
 def window_trapezoid(y: np.ndarray, dt: np.ndarray, pairs: np.ndarray) -> np.ndarray:
