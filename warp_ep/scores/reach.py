@@ -148,8 +148,9 @@ def _reuse_freed_memory() -> None:
     glibc's malloc returns blocks above its mmap threshold (128 kB at first) to the system on
     free and trims the heap above twice that, so each chunk's arrays (0.1-2 MB each) would be
     new, zero-filled pages: about 11 page faults per instance and 40 % more time. Freeing one
-    block of 32 MB raises both thresholds for good (malloc sets them from the largest freed
-    block, up to 32 MB); the block itself is never touched. Harmless with other allocators.
+    block of 24 MB raises the thresholds for good (malloc sets them from the largest freed
+    block below 32 MB: 24 MB, and 48 MB for the trim); the block itself is never touched, so it
+    costs no memory. Harmless with other allocators.
     """
     np.empty(24 << 20, dtype=np.uint8)
 
