@@ -31,6 +31,7 @@ from .models import Model, get_model, kinematics
 from .objects import Cylinder, HandContact, default_table
 from .scores.grasp import score_grasp
 from .trajectory import Trajectory
+from .validate import parameter_table
 
 #: grasp parameters: name -> (default, low, high, doc); found by `warp-ep sweep
 #: sweeps/grasp_search.toml` (docs/grasping.md)
@@ -62,26 +63,9 @@ CYLINDER_Y = 0.0
 
 def grasp_values(params: dict, n: int | None = None) -> dict:
     """Every grasp parameter as an (N,) array, validated (errors name field and value)."""
-    unknown = sorted(set(params) - set(GRASP_PARAMS))
-    if unknown:
-        raise InputError(f"grasp.{unknown[0]}", params[unknown[0]],
-                         f"unknown grasp parameter; known: {sorted(GRASP_PARAMS)}")
     if n is None:
         n = max([np.size(v) for v in params.values()] + [1])
-    out = {}
-    for name, (default, low, high, _doc) in GRASP_PARAMS.items():
-        try:
-            v = np.array(np.broadcast_to(np.asarray(params.get(name, default), dtype=float),
-                                         (n,)))
-        except ValueError:
-            raise InputError(f"grasp.{name}", params[name], f"cannot be broadcast to {n} "
-                             "instances") from None
-        bad = ~np.isfinite(v) | (v < low) | (v > high)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise InputError(f"grasp.{name}[{i}]", float(v[i]), f"must be within [{low}, {high}]")
-        out[name] = v
-    return out
+    return parameter_table("grasp", GRASP_PARAMS, params, n)
 
 
 # ---- geometry of the plan (host NumPy, the same tests as kernels/object_contacts.py) ------

@@ -48,3 +48,29 @@ def dict_list(field: str, value) -> list:
         return list(value)
     except TypeError:
         raise InputError(field, value, "must be a dict or a sequence of dicts") from None
+
+
+def parameter_table(prefix: str, table: dict, params: dict, n: int) -> dict:
+    """Every parameter of ``table`` (name -> (default, low, high, doc)) as an (n,) float array:
+    a given value broadcast to n instances, else the default; unknown names, values that do
+    not broadcast, and non-finite or out-of-range values raise an error naming
+    ``prefix.name[i]`` and the value."""
+    unknown = sorted(set(params) - set(table))
+    if unknown:
+        raise InputError(f"{prefix}.{unknown[0]}", params[unknown[0]],
+                         f"unknown {prefix} parameter; known: {sorted(table)}")
+    out = {}
+    for name, (default, low, high, _doc) in table.items():
+        try:
+            v = np.array(np.broadcast_to(np.asarray(params.get(name, default), dtype=float),
+                                         (n,)))
+        except ValueError:
+            raise InputError(f"{prefix}.{name}", np.shape(params[name]),
+                             f"must be one value or {n} values") from None
+        bad = ~np.isfinite(v) | (v < low) | (v > high)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(f"{prefix}.{name}[{i}]", float(v[i]),
+                             f"must be within [{low}, {high}]")
+        out[name] = v
+    return out

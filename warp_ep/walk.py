@@ -31,12 +31,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .batch import Batch, Ground, simulate
-from .errors import InputError
 from .gait_rule import build_gait_rule
 from .models import Model, get_model, kinematics
 from .scores import score_gait
 from .scores.gait import heel_strikes
 from .trajectory import Trajectory
+from .validate import parameter_table
 
 DEG = np.pi / 180.0
 
@@ -98,24 +98,7 @@ RUN_PARAMS = {
 
 
 def _values(params: dict, N: int) -> dict:
-    out = {}
-    unknown = sorted(set(params) - set(WALK_PARAMS))
-    if unknown:
-        raise InputError(f"walk.{unknown[0]}", params[unknown[0]],
-                         f"unknown walking parameter; known: {sorted(WALK_PARAMS)}")
-    for name, (default, low, high, _doc) in WALK_PARAMS.items():
-        try:
-            v = np.array(np.broadcast_to(np.asarray(params.get(name, default), dtype=float),
-                                         (N,)))
-        except ValueError:
-            raise InputError(f"walk.{name}", np.shape(params[name]),
-                             f"must be one value or {N} values") from None
-        bad = ~np.isfinite(v) | (v < low) | (v > high)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise InputError(f"walk.{name}[{i}]", float(v[i]), f"must be within [{low}, {high}]")
-        out[name] = v
-    return out
+    return parameter_table("walk", WALK_PARAMS, params, N)
 
 
 def arm_eps(model: Model, v: dict) -> np.ndarray:
