@@ -100,6 +100,17 @@ def write_run(out_dir, trajectory, record: dict, draw=None) -> Path:
     return out
 
 
+def _record_header(run, task: str, command: str, model_options=None) -> dict:
+    """The run.json keys every task shares: provenance, model, options, spring and DOF names."""
+    return {"command": command,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "versions": versions(), "task": task,
+            "model": {"name": run.model.name, "options": model_options or {},
+                      "summary": run.model.summary()},
+            "options": run.options, "spring_names": list(run.model.spring_names),
+            "dof_names": list(run.model.body_names)}
+
+
 def walk_record(run, *, command="") -> dict:
     """run.json of a :class:`warp_ep.walk.WalkRun`: the reach layout, with the walking
     parameters per instance and the gait scores."""
@@ -117,12 +128,7 @@ def walk_record(run, *, command="") -> dict:
             "status": traj.status_names[i],
             "scores": {k: v[i] for k, v in run.scores.items() if k != "status"},
         })
-    return {"command": command, "created": _dt.datetime.now(_dt.timezone.utc).isoformat(
-                timespec="seconds"),
-            "versions": versions(), "task": "walk",
-            "model": {"name": run.model.name, "options": {}, "summary": run.model.summary()},
-            "options": run.options, "spring_names": list(run.model.spring_names),
-            "dof_names": list(run.model.body_names),
+    return {**_record_header(run, "walk", command),
             "contact_names": list(run.model.contact_names), "instances": instances}
 
 
@@ -151,13 +157,7 @@ def grasp_record(run, *, command="") -> dict:
             "status": traj.status_names[i],
             "scores": {k: v[i] for k, v in run.scores.items() if k != "status"},
         })
-    return {"command": command, "created": _dt.datetime.now(_dt.timezone.utc).isoformat(
-                timespec="seconds"),
-            "versions": versions(), "task": "grasp",
-            "model": {"name": run.model.name, "options": {}, "summary": run.model.summary()},
-            "options": run.options, "phase_start": plan.phase_start,
-            "spring_names": list(run.model.spring_names),
-            "dof_names": list(run.model.body_names),
+    return {**_record_header(run, "grasp", command), "phase_start": plan.phase_start,
             "contact_names": list(run.model.contact_names),
             "object_contact_names": run.options["shape_names"], "instances": instances}
 
@@ -182,19 +182,8 @@ def run_record(run, *, command="", seed=None, model_options=None) -> dict:
             "status": traj.status_names[i],
             "scores": {k: v[i] for k, v in run.scores.items() if k not in ("status",)},
         })
-    return {
-        "command": command,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "versions": versions(),
-        "seed": seed,
-        "task": "reach",
-        "model": {"name": run.model.name, "options": model_options or {},
-                  "summary": run.model.summary()},
-        "options": run.options,
-        "spring_names": list(run.model.spring_names),
-        "dof_names": list(run.model.body_names),
-        "instances": instances,
-    }
+    return {**_record_header(run, "reach", command, model_options), "seed": seed,
+            "instances": instances}
 
 
 def load_run(path) -> tuple[dict, "object"]:
