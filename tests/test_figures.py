@@ -13,7 +13,8 @@ def test_figures_are_real_and_indexed(tmp_path):
     assert names == {"fig2_planning.png", "fig5_reach_snapshots.png", "fig6_via_point.png",
                      "fig7_path_speed.png", "fig5_reach_strobe.png", "fig6_desk_strobe.png",
                      "fig6_humanoid_table_strobe.png", "fig8_gait_eps.png", "fig9_walking.png",
-                     "fig10_grasp.png", "fig10_grasp_forces.png"}
+                     "fig10_grasp.png", "fig10_grasp_forces.png",
+                     "fig10_humanoid_grasp.png", "fig10_humanoid_grasp_forces.png"}
     index = (tmp_path / "index.md").read_text()
     images = {}
     for path in written:
@@ -24,3 +25,5 @@ def test_figures_are_real_and_indexed(tmp_path):
         images[path.name] = img
     a, b = images["fig5_reach_snapshots.png"], images["fig6_via_point.png"]
     assert a.shape != b.shape or np.abs(a - b).mean() > 0.01  # different runs look different
+    a, b = images["fig10_grasp.png"], images["fig10_humanoid_grasp.png"]
+    assert a.shape != b.shape or np.abs(a - b).mean() > 0.01

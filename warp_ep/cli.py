@@ -242,6 +242,10 @@ def _grasp_options(fn):
 
 @main.command()
 @_grasp_options
+@click.option("--model", "model_name", type=click.Choice(["hand-grasp", "humanoid"]),
+              default="hand-grasp", show_default=True,
+              help="the hand on a spring-driven wrist base, or the fixed-base humanoid's "
+                   "right arm and hand (the arm's postures from the motor planner)")
 @click.option("--duration", type=float, default=None, help="s (default: to 1 s after release)")
 @click.option("--dt", type=float, default=5e-4, show_default=True, help="time step, s")
 @click.option("--device", default="cpu", show_default=True)
@@ -249,26 +253,30 @@ def _grasp_options(fn):
 @click.option("--out", default="outputs/grasp", show_default=True, help="run folder to create")
 @click.option("--picture/--no-picture", default=True,
               help="Fig. 10 strobe of grasp 0 and a height / grip-force plot")
-def grasp(duration, dt, device, workers, out, picture, **params):
-    """Reach to a cylinder with the hand on a moving wrist, close the fingers with their EPs
-    inside it, lift, hold, release (paper §III-C); write a run folder with the cylinder's
-    pose, the contact forces and the grasp events. Comma lists give one grasp each."""
+def grasp(model_name, duration, dt, device, workers, out, picture, **params):
+    """Reach to a cylinder (with the hand on a moving wrist, or with the humanoid's arm), close
+    the fingers with their EPs inside it, lift, hold, release (paper §III-C); write a run
+    folder with the cylinder's pose, the contact forces and the grasp events. Comma lists give
+    one grasp each."""
     from .grasp import run_grasp
     from .runfolder import check_out_dir, grasp_record, write_run
 
     try:
         check_out_dir(out)
         values = {k: np.atleast_1d(_floats(v, k)) for k, v in params.items() if v is not None}
-        run = run_grasp(values, dt=dt, record_every=max(1, int(round(0.01 / dt))),
-                        device=device, workers=workers, duration=duration)
+        run = run_grasp(values, model=model_name, dt=dt,
+                        record_every=max(1, int(round(0.01 / dt))), device=device,
+                        workers=workers, duration=duration)
 
         def draw(folder):
             from .grasp_render import grasp_plot, grasp_strobe
 
             v = run.plan.values
             grasp_strobe(run.model, run.trajectory, run.plan.phase_start, v["radius"][0],
-                         v["height"][0], folder / "grasp.png")
-            grasp_plot(run.trajectory, run.plan.phase_start, folder / "grasp_forces.png")
+                         v["height"][0], folder / "grasp.png",
+                         table_height=run.options["table_height"])
+            grasp_plot(run.model, run.trajectory, run.plan.phase_start,
+                       folder / "grasp_forces.png")
 
         folder = write_run(out, run.trajectory, grasp_record(run, command=" ".join(sys.argv)),
                            draw if picture else None)

@@ -216,7 +216,8 @@ def export_run_usd(run_dir, out, *, select=None, top=None, by=None, fps=None):
 
 def _free_cylinders(meta: dict, traj, rows) -> list | None:
     """The grasped cylinder of each selected instance of a grasp run folder, as an obstacle
-    whose time-sampled transform is its recorded pose (None for runs without one)."""
+    whose time-sampled transform is its recorded pose, and the table it stands on when that is
+    above the ground (None for runs without a cylinder)."""
     from .objects import pose_matrices
 
     pose = np.asarray(getattr(traj, "object_pose", np.zeros((0, 0, 7))), dtype=float)
@@ -233,10 +234,16 @@ def _free_cylinders(meta: dict, traj, rows) -> list | None:
                 p[bad] = p[good[np.searchsorted(good, np.flatnonzero(bad), side="right") - 1]]
             else:
                 p[:] = (0, 0, 0, 0, 0, 0, 1)
-        out.append([{"kind": "cylinder", "name": "cylinder", "center": (0.0, 0.0, 0.0),
-                     "radius": float(cyl.get("radius", 0.02)),
-                     "height": float(cyl.get("height", 0.12)), "axis": "Z",
-                     "color": (0.85, 0.45, 0.2), "transform": pose_matrices(p)}])
+        group = [{"kind": "cylinder", "name": "cylinder", "center": (0.0, 0.0, 0.0),
+                  "radius": float(cyl.get("radius", 0.02)),
+                  "height": float(cyl.get("height", 0.12)), "axis": "Z",
+                  "color": (0.85, 0.45, 0.2), "transform": pose_matrices(p)}]
+        table = float((meta.get("options") or {}).get("table_height", 0.0))
+        if table > 0:  # the humanoid's grasp: a table under the cylinder's start
+            x, y = p[0, 0], p[0, 1]
+            group.append({"kind": "box", "name": "table", "size": (0.3, 0.35, table),
+                          "center": (x + 0.1, y - 0.1, 0.5 * table)})
+        out.append(group)
     return out
 
 

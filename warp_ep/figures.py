@@ -236,18 +236,23 @@ def figures_8_9(out: Path) -> list[Path]:
 
 
 def figure10(out: Path) -> list[Path]:
-    """Fig. 10: the default grasp (hand on a moving wrist, docs/grasping.md) as a strobe of
-    five phases, and the cylinder's height and the grip force against time."""
+    """Fig. 10: the default grasp as a strobe of five phases, and the cylinder's height and
+    the grip force against time -- with the humanoid's arm and hand (the paper's figure) and
+    with the hand on a moving wrist (docs/grasping.md)."""
     from .grasp import run_grasp
     from .grasp_render import grasp_plot, grasp_strobe
 
-    run = run_grasp({})
-    v, ps = run.plan.values, run.plan.phase_start
-    p10 = out / "fig10_grasp.png"
-    grasp_strobe(run.model, run.trajectory, ps, v["radius"][0], v["height"][0], p10)
-    p10b = out / "fig10_grasp_forces.png"
-    grasp_plot(run.trajectory, ps, p10b)
-    return [p10, p10b]
+    written = []
+    for model, stem in (("humanoid", "fig10_humanoid_grasp"), ("hand-grasp", "fig10_grasp")):
+        run = run_grasp({}, model=model)
+        v, ps = run.plan.values, run.plan.phase_start
+        strobe = out / f"{stem}.png"
+        grasp_strobe(run.model, run.trajectory, ps, v["radius"][0], v["height"][0], strobe,
+                     table_height=run.options["table_height"])
+        forces = out / f"{stem}_forces.png"
+        grasp_plot(run.model, run.trajectory, ps, forces)
+        written += [strobe, forces]
+    return written
 
 
 FIGURES = {"fig2": figure2, "fig5_7": figures_5_7, "fig6": figure6, "fig5_6_3d": figures_3d,

@@ -110,9 +110,10 @@ def finger_closure(model: Model, q: np.ndarray, centre, radius: float, half: flo
     q = np.array(q, dtype=float)
     centre = np.asarray(centre, dtype=float)
     digits = sorted({name.split("_")[0] for name in model.meta["fingertips"]})
+    prefix = model.meta.get("finger_prefix", "")  # the humanoid's right hand: "r_"
     for digit in digits:
         for j, name in enumerate(model.body_names):
-            if not name.startswith(digit + "_"):
+            if not name.startswith(prefix + digit + "_"):
                 continue
             grid = np.linspace(model.joint_lower[j], model.joint_upper[j], n_grid)
             Q = np.repeat(q[None, :], n_grid, axis=0)
@@ -163,6 +164,32 @@ class GraspPlan:
     duration: float
 
 
+def phase_timing(v: dict, N: int, dt: float):
+    """Ramp and hold steps (N, 4) of the four EPs, the phases' start times (s) and the run's
+    duration, from the timing parameters (one clock for the whole batch)."""
+    steps = {k: (max(1, round(r / dt)), None if h is None else max(1, round(h / dt)))
+             for k, (r, h) in TIMING.items()}
+    lift_ramp = np.maximum(1, np.round(v["lift_time"] / dt)).astype(np.int64)
+    lift_hold = lift_ramp + np.round(v["hold"] / dt).astype(np.int64)
+    close_ramp = np.maximum(1, np.round(v["close_time"] / dt)).astype(np.int64)
+    close_hold = close_ramp + steps["close"][1] - steps["close"][0]
+    if np.ptp(lift_hold) > 0 or np.ptp(close_hold) > 0:
+        raise InputError("grasp.hold", v["hold"].tolist(), "hold, lift_time and close_time "
+                         "must be the "
+                         "same for every instance of a run (the phases share one clock)")
+    ramp = np.array([[steps[k][0] for k in TIMING]] * N, dtype=np.int64)
+    ramp[:, 1], ramp[:, 2] = close_ramp, lift_ramp
+    hold = np.zeros((N, 4), dtype=np.int64)
+    hold[:, 0], hold[:, 1] = steps["reach"][1], close_hold
+    hold[:, 2] = lift_hold
+    hold[:, 3] = 0
+    t_lift = (steps["reach"][1] + int(close_hold[0])) * dt
+    t_release = t_lift + float(lift_hold[0]) * dt
+    duration = t_release + 1.5
+    return ramp, hold, {"reach": 0.0, "close": steps["reach"][1] * dt, "lift": t_lift,
+                        "hold": t_lift + float(lift_ramp[0]) * dt, "release": t_release}, duration
+
+
 def plan_grasp(model: Model, params: dict, *, dt: float = 1e-3) -> GraspPlan:
     v = grasp_values(params)
     N = len(v["depth"])
@@ -189,32 +216,11 @@ def plan_grasp(model: Model, params: dict, *, dt: float = 1e-3) -> GraspPlan:
         q_start[i] = open_q
         q_start[i, base[1]] -= APPROACH
         q_start[i, base[2]] += 0.05
-    steps = {k: (max(1, round(r / dt)), None if h is None else max(1, round(h / dt)))
-             for k, (r, h) in TIMING.items()}
-    lift_ramp = np.maximum(1, np.round(v["lift_time"] / dt)).astype(np.int64)
-    lift_hold = lift_ramp + np.round(v["hold"] / dt).astype(np.int64)
-    close_ramp = np.maximum(1, np.round(v["close_time"] / dt)).astype(np.int64)
-    close_hold = close_ramp + steps["close"][1] - steps["close"][0]
-    if np.ptp(lift_hold) > 0 or np.ptp(close_hold) > 0:
-        raise InputError("grasp.hold", v["hold"].tolist(), "hold, lift_time and close_time "
-                         "must be the "
-                         "same for every instance of a run (the phases share one clock)")
-    ramp = np.array([[steps[k][0] for k in TIMING]] * N, dtype=np.int64)
-    ramp[:, 1], ramp[:, 2] = close_ramp, lift_ramp
-    hold = np.zeros((N, 4), dtype=np.int64)
-    hold[:, 0], hold[:, 1] = steps["reach"][1], close_hold
-    hold[:, 2] = lift_hold
-    hold[:, 3] = 0
-    t_lift = (steps["reach"][1] + int(close_hold[0])) * dt
-    t_release = t_lift + float(lift_hold[0]) * dt
-    duration = t_release + 1.5
+    ramp, hold, phase_start, duration = phase_timing(v, N, dt)
     cylinder = Cylinder(mass=v["mass"], radius=v["radius"], height=v["height"],
                         position=np.stack([np.full(N, CYLINDER_X), np.full(N, CYLINDER_Y),
                                            TABLE_HEIGHT + 0.5 * v["height"]], axis=1))
-    return GraspPlan(eps, q_start, cylinder, v, ramp, hold,
-                     {"reach": 0.0, "close": steps["reach"][1] * dt, "lift": t_lift,
-                      "hold": t_lift + float(lift_ramp[0]) * dt, "release": t_release},
-                     duration)
+    return GraspPlan(eps, q_start, cylinder, v, ramp, hold, phase_start, duration)
 
 
 def grasp_batch(model: Model, plan: GraspPlan) -> Batch:
@@ -253,10 +259,16 @@ def run_grasp(params: dict | None = None, *, model: Model | str = "hand-grasp",
     with the ``friction`` parameter)."""
     model = get_model(model) if isinstance(model, str) else model
     if "finger_springs" not in model.meta:
-        raise InputError("model", model.name, "grasping needs the hand-grasp model")
-    plan = plan_grasp(model, params or {}, dt=dt)
+        raise InputError("model", model.name, "grasping needs the hand-grasp or the "
+                         "(fixed-base) humanoid model")
+    table_height = TABLE_HEIGHT
+    if "base" in model.meta:  # the humanoid: its arm carries the hand
+        from .grasp_humanoid import plan_humanoid_grasp
+        plan, table_height = plan_humanoid_grasp(model, params or {}, dt=dt)
+    else:
+        plan = plan_grasp(model, params or {}, dt=dt)
     batch = grasp_batch(model, plan)
-    table = table or default_table(TABLE_HEIGHT)
+    table = table or default_table(table_height)
     # one contact law per run: the friction of the first instance (laws are per shape)
     friction = float(plan.values["friction"][0])
     if np.ptp(plan.values["friction"]) > 0:
@@ -271,10 +283,11 @@ def run_grasp(params: dict | None = None, *, model: Model | str = "hand-grasp",
                     precision=precision, workers=workers, cylinder=plan.cylinder, table=table,
                     hand_contact=contact, progress=progress)
     scores = score_grasp(traj, plan.phase_start, model=model, lift=plan.values["lift"],
-                         height=plan.values["height"], table_height=TABLE_HEIGHT,
+                         height=plan.values["height"], table_height=table_height,
                          mass=plan.values["mass"])
     options = dict(duration=duration, dt=dt, record_every=record_every, device=device,
                    precision=precision, workers=workers, table=vars(table),
                    hand_contact=vars(contact), phase_start=plan.phase_start,
+                   table_height=table_height,
                    shape_names=contact.shapes(model)["names"])
     return GraspRun(model, batch, plan, traj, scores, options)

@@ -13,6 +13,7 @@ from .objects import quat_axis
 PHASE_SNAPSHOTS = (("reach", 0.0), ("close", 0.0), ("lift", 0.0), ("hold", 0.5),
                    ("release", 0.9))  # (phase, seconds after it starts)
 SPACING = -0.32  # m between snapshots along x (seen from +y, -x runs to the right)
+HUMANOID_SPACING = -0.9  # the same for the whole humanoid (arm reaching forward ~0.5 m)
 VIEW = (0.35, 1.0, 0.55)  # from the palm side (+y), a little from above and the right
 
 
@@ -22,20 +23,28 @@ def snapshot_frames(t: np.ndarray, phase_start: dict) -> np.ndarray:
 
 
 def grasp_strobe(model: Model, traj, phase_start: dict, radius: float, height: float, path,
-                 *, instance: int = 0, title: str | None = None) -> Path:
+                 *, instance: int = 0, title: str | None = None,
+                 table_height: float = 0.0) -> Path:
     """Fig. 10: the hand and the cylinder at the start of the reach, on arrival, closed, held
-    up, and after the release, left to right (light to dark)."""
+    up, and after the release, left to right (light to dark). A table above the ground
+    (``table_height`` > 0, the humanoid's grasp) is drawn as a box under the cylinder."""
     from .render import strobe
 
     frames = snapshot_frames(traj.t, phase_start)
     offsets = np.zeros((len(frames), 3))
-    offsets[:, 0] = SPACING * np.arange(len(frames))
+    offsets[:, 0] = (HUMANOID_SPACING if "base" in model.meta else SPACING) * np.arange(
+        len(frames))
     obstacles = []
     for k, f in enumerate(frames):
         pose = traj.object_pose[instance, f]
         obstacles.append({"kind": "cylinder", "center": pose[:3] + offsets[k],
                           "radius": float(radius), "height": float(height),
                           "direction": quat_axis(pose[3:]), "color": (0.85, 0.45, 0.2)})
+        if table_height > 0:
+            start = traj.object_pose[instance, 0, :3] + offsets[k]
+            obstacles.append({"kind": "box", "center": (start[0] + 0.1, start[1] - 0.1,
+                                                        0.5 * table_height),
+                              "size": (0.3, 0.35, table_height)})
     names = ("reach", "arrive", "close", "hold", "release")
     times = ", ".join(f"{n} {traj.t[f]:.1f}" for n, f in zip(names, frames))
     return strobe(model, traj.q[instance, frames], path, obstacles=obstacles, view=VIEW,
@@ -43,17 +52,26 @@ def grasp_strobe(model: Model, traj, phase_start: dict, radius: float, height: f
                   f"lifting and releasing a cylinder (t = {times} s)")
 
 
-def grasp_plot(traj, phase_start: dict, path, *, lift=None) -> Path:
+def palm_height(model: Model, traj) -> np.ndarray:
+    """Height (N, F) of the palm body's origin (the wrist joint) at every recorded frame."""
+    from .models import kinematics
+
+    palm = model.dof_index(model.meta["palm_centre"]["body"])
+    return kinematics.body_transforms(model, np.nan_to_num(traj.q))[1][:, :, palm, 2]
+
+
+def grasp_plot(model: Model, traj, phase_start: dict, path, *, lift=None) -> Path:
     """Cylinder height, wrist height and grip force against time, every instance."""
     from .plots import _pyplot, save_figure
 
     plt = _pyplot()
+    wrist = palm_height(model, traj)
     fig, (ax_z, ax_f) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     grip = np.nan_to_num(traj.object_force).sum(axis=-1)
     for i in range(len(traj)):
         ax_z.plot(traj.t, traj.object_pose[i, :, 2] - traj.object_pose[i, 0, 2], lw=1.5,
                   label="cylinder" if i == 0 else None)
-        ax_z.plot(traj.t, traj.q[i, :, 2] - traj.q[i, 0, 2], "k:", lw=0.8,
+        ax_z.plot(traj.t, wrist[i] - wrist[i, 0], "k:", lw=0.8,
                   label="wrist (from its start)" if i == 0 else None)
         ax_f.plot(traj.t, grip[i], lw=1)
     for ax in (ax_z, ax_f):

@@ -111,8 +111,12 @@ class HandContact:
                 raise InputError(f"hand_contact.{name}", getattr(self, name), "must be > 0")
 
     def shapes(self, model: Model) -> dict:
-        """The hand's capsules: every body with geometry (capsule radius > 0)."""
-        bodies = np.flatnonzero(model.capsule_radius > 0).astype(np.int32)
+        """The hand's capsules: every body with geometry (capsule radius > 0), or those of
+        them named in ``model.meta["grasp_bodies"]`` (the humanoid: right forearm and hand)."""
+        with_geometry = model.capsule_radius > 0
+        if "grasp_bodies" in model.meta:
+            with_geometry &= np.isin(model.body_names, model.meta["grasp_bodies"])
+        bodies = np.flatnonzero(with_geometry).astype(np.int32)
         return {"body": bodies, "from": model.capsule_from[bodies],
                 "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
                 "names": [model.body_names[b] for b in bodies]}

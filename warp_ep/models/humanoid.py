@@ -437,6 +437,11 @@ def build_humanoid(base: str = "fixed", height: float = 1.75, mass: float = 70.0
               "narrowed_from_deg": dict(HUMAN_RANGE_DEG),
               "feet": feet,
               "pelvis_body": "pelvis" if base == "planar" else None,
+              # grasping (warp_ep.grasp_humanoid): the right hand's finger springs, the
+              # bodies that touch a grasped object, the digit bodies' name prefix
+              "finger_springs": [p.name for p in finger_plans],
+              "grasp_bodies": ["r_elbow", "r_wrist_dev"] + [p.name for p in finger_plans],
+              "finger_prefix": "r_",
               "palm_centre": {"body": "r_wrist_dev",
                               "point": (RIGHT_HAND_ROT @ hand.palm_centre).tolist()},
               "fingertips": {k: {"body": v[0], "point": list(v[1])} for k, v in tips.items()},

@@ -46,11 +46,12 @@ def _longest_run(mask: np.ndarray) -> int:
 
 
 def palm_coordinates(model, traj) -> np.ndarray:
-    """The cylinder's centre in the palm's frame (the ``wrist_flex`` body), (N, F, 3): what
-    moves there moves relative to the hand, not with it."""
+    """The cylinder's centre in the palm's frame (the body of ``model.meta["palm_centre"]``:
+    ``wrist_flex`` of hand-grasp, ``r_wrist_dev`` of the humanoid), (N, F, 3): what moves
+    there moves relative to the hand, not with it."""
     from ..models import kinematics
 
-    palm = model.dof_index("wrist_flex")
+    palm = model.dof_index(model.meta["palm_centre"]["body"])
     q = np.nan_to_num(traj.q)
     rot, pos = kinematics.body_transforms(model, q)
     d = traj.object_pose[:, :, :3] - pos[:, :, palm]
@@ -60,7 +61,7 @@ def palm_coordinates(model, traj) -> np.ndarray:
 def score_grasp(traj, phase_start: dict, *, model, lift, height, table_height: float = 0.0,
                 mass=None) -> dict:
     """Per-instance grasp scores (see GRASP_SCORE_DOCS) of a grasp trajectory of ``model``
-    (hand-grasp)."""
+    (hand-grasp or the fixed-base humanoid)."""
     t = traj.t
     frame_dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     pose = traj.object_pose
