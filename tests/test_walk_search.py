@@ -43,3 +43,14 @@ def test_rounding_and_bad_search_settings():
         cross_entropy_search(population=4, elite=8)
     with pytest.raises(InputError, match="goal"):
         cross_entropy_search(goal="fly")
+    with pytest.raises(InputError, match="ranges.tempo"):
+        cross_entropy_search(ranges={"tempo": [1, 2, 1]})
+    with pytest.raises(InputError, match="ranges.cadence"):
+        cross_entropy_search(ranges={"cadence": [120, 95, 5]})
+
+
+def test_ranges_replace_the_target_ranges_of_the_cost():
+    at_125 = scores(cadence=125.0)
+    assert gait_cost(at_125, 10.0)[0] == pytest.approx(0.02 * 8.0)  # inside 95-125
+    narrowed = gait_cost(at_125, 10.0, ranges={"cadence": (95.0, 120.0, 5.0)})[0]
+    assert narrowed == pytest.approx(0.02 * 8.0 + 1.0)  # 5 steps/min over, scale 5

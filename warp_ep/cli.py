@@ -311,6 +311,9 @@ def grasp(model_name, duration, dt, device, workers, out, picture, **params):
               "(repeatable; the cost is the worst case)")
 @click.option("--rmse-slope", type=float, default=0.2, show_default=True,
               help="walking cost per degree of joint RMSE above 9 deg")
+@click.option("--ranges", default=None, help="JSON object replacing target ranges of the "
+              "walking cost, {score: [low, high, penalty scale]}, e.g. "
+              "'{\"cadence\": [95, 120, 5]}' (defaults: walk_search.TARGET_RANGES)")
 @click.option("--goal", type=click.Choice(["walk", "run"]), default="walk", show_default=True,
               help="walk: human gait ranges; run: a flight phase on every stride")
 @click.option("--workers", type=int, default=1, show_default=True, help="CPU processes")
@@ -318,7 +321,7 @@ def grasp(model_name, duration, dt, device, workers, out, picture, **params):
 @click.option("--out", default="outputs/walk_search.json", show_default=True,
               help="JSON file for the best parameters, scores and history")
 def walk_search(generations, population, elite, duration, dt, seed, start, spread, fixed,
-                scenarios, rmse_slope, goal, workers, device, out):
+                scenarios, rmse_slope, ranges, goal, workers, device, out):
     """Cross-entropy search for walking parameters (batched runs of the planar humanoid; the
     cost and the search box are in warp_ep/walk_search.py)."""
     import json
@@ -337,6 +340,7 @@ def walk_search(generations, population, elite, duration, dt, seed, start, sprea
                                       goal=goal, workers=workers,
                                       scenarios=[json.loads(c) for c in scenarios],
                                       rmse_slope=rmse_slope,
+                                      ranges=json.loads(ranges) if ranges else None,
                                       device=device, log=click.echo)
     except WarpEPError as err:
         _fail(err)

@@ -64,14 +64,15 @@ def _outside(x, low, high, scale):
 RMSE_SLOPE = 0.2  # cost per degree of joint RMSE above RMSE_TARGET_DEG
 
 
-def gait_cost(scores: dict, duration: float, rmse_slope: float = RMSE_SLOPE) -> np.ndarray:
+def gait_cost(scores: dict, duration: float, rmse_slope: float = RMSE_SLOPE,
+              ranges: dict | None = None) -> np.ndarray:
     """Lower is better: 10-20 for a fall (earlier is worse), plus the gait terms: the
-    distance outside each of TARGET_RANGES, the joint RMSE (mostly above RMSE_TARGET_DEG) and
-    any flight phase."""
+    distance outside each of TARGET_RANGES (entries of ``ranges`` replace them), the joint
+    RMSE (mostly above RMSE_TARGET_DEG) and any flight phase."""
     walked = np.nan_to_num(np.asarray(scores["time_walked"], dtype=float)) / duration
     fell = np.asarray(scores["status"]) >= 2
     cost = np.where(fell, 10.0 + 10.0 * (1.0 - walked), 0.0)
-    for name, (low, high, scale) in TARGET_RANGES.items():
+    for name, (low, high, scale) in {**TARGET_RANGES, **(ranges or {})}.items():
         cost = cost + _outside(scores[name], low, high, scale)
     rmse = np.nan_to_num(np.asarray(scores["joint_rmse"], dtype=float), nan=60.0)
     flight = np.nan_to_num(np.asarray(scores["flight_fraction"], dtype=float), nan=0.0)
@@ -108,12 +109,13 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
                          start: dict | None = None, spread: float = 0.25, workers: int = 1,
                          device: str = "cpu", fixed: dict | None = None, goal: str = "walk",
                          scenarios: list | None = None, rmse_slope: float = RMSE_SLOPE,
-                         log=print) -> dict:
+                         ranges: dict | None = None, log=print) -> dict:
     """Run the loop; returns the best parameters, their cost and scores, and the history.
 
     ``scenarios``: perturbations every candidate must survive, each a dict of factors on its
     parameters (e.g. ``{"speed0": 1.3}``: a start 30 % faster); a candidate's cost is its worst
-    over the nominal run and the scenarios (the scores kept are the nominal run's)."""
+    over the nominal run and the scenarios (the scores kept are the nominal run's).
+    ``ranges``: {score: (low, high, penalty scale)} replacing entries of TARGET_RANGES."""
     if not (1 <= elite <= population):
         raise InputError("elite", elite, f"must be between 1 and population={population}")
     for name, value in (("generations", generations), ("population", population)):
@@ -122,6 +124,13 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
     if goal not in GOALS:
         raise InputError("goal", goal, f"must be one of {list(GOALS)}")
     box, cost_fn = GOALS[goal]
+    for name, value in (ranges or {}).items():
+        if name not in TARGET_RANGES:
+            raise InputError(f"ranges.{name}", value, f"must be one of {list(TARGET_RANGES)}")
+        if (len(value) != 3 or not all(np.isfinite(v) for v in value)
+                or not value[0] < value[1] or not value[2] > 0):
+            raise InputError(f"ranges.{name}", value, "must be [low, high, scale] with "
+                             "low < high and scale > 0")
     names = [n for n in box if n not in (fixed or {})]
     low = np.array([box[n][0] for n in names])
     high = np.array([box[n][1] for n in names])
@@ -145,7 +154,7 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
                                     for case in cases]) for k, v in params.items()}
         run = run_walk(batch, duration=duration, dt=dt, record_every=20, workers=workers,
                        device=device)
-        costed = cost_fn(run.scores, duration, rmse_slope) if goal == "walk" else \
+        costed = cost_fn(run.scores, duration, rmse_slope, ranges) if goal == "walk" else \
             cost_fn(run.scores, duration)
         all_costs = costed.reshape(len(cases), population)
         cost = all_costs.max(axis=0)
@@ -173,7 +182,8 @@ def cross_entropy_search(*, generations: int = 12, population: int = 128, elite:
     best["mean"] = {n: float(low[k] + mean[k] * (high[k] - low[k])) for k, n in enumerate(names)}
     best["settings"] = dict(generations=generations, population=population, elite=elite,
                             duration=duration, dt=dt, seed=seed, spread=spread, fixed=fixed,
-                            goal=goal, scenarios=scenarios, rmse_slope=rmse_slope)
+                            goal=goal, scenarios=scenarios, rmse_slope=rmse_slope,
+                            ranges=ranges)
     return best
 
 
