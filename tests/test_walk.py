@@ -126,7 +126,7 @@ def test_the_shipped_defaults_walk_like_a_person():
     assert 90.0 <= s["cadence"] <= 130.0
     assert 0.55 <= s["stance_fraction"] <= 0.68
     assert s["flight_fraction"] == 0.0
-    assert s["joint_rmse"] < 12.0
+    assert s["joint_rmse"] < 10.0  # the target (9.5 deg measured over 15 s)
 
 
 @pytest.mark.slow
