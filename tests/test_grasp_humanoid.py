@@ -102,3 +102,14 @@ def test_grasp_command_with_the_humanoid_writes_a_run_folder_and_usd(tmp_path):
     stage = Usd.Stage.Open(str(path))
     tables = [p for p in stage.Traverse() if p.GetName() == "table"]
     assert len(tables) == 1
+
+
+def test_the_humanoid_grasp_sweep_task_scores_its_instances():
+    from warp_ep.sweep.tasks import get_task
+
+    task = get_task("humanoid-grasp")
+    params = {name: np.full(2, spec.default) for name, spec in task.params.items()}
+    params["finger_k_scale"] = np.array([1.0, 8.0])
+    out = task.run(params)
+    assert out["success"].tolist() == [0.0, 1.0]  # K x1 lets it slip, x8 holds it
+    assert out["peak_grip"][1] > out["peak_grip"][0] > 0

@@ -1,7 +1,11 @@
-"""Sweep task ``grasp``: reach to a cylinder, close the fingers with their EPs inside it, lift,
-hold, release (:mod:`warp_ep.grasp`), scored by :func:`warp_ep.scores.grasp.score_grasp`."""
+"""Sweep tasks ``grasp`` (the hand on a moving wrist) and ``humanoid-grasp`` (the fixed-base
+humanoid's right arm and hand, :mod:`warp_ep.grasp_humanoid`): reach to a cylinder, close the
+fingers with their EPs inside it, lift, hold, release (:mod:`warp_ep.grasp`), scored by
+:func:`warp_ep.scores.grasp.score_grasp`."""
 
 from __future__ import annotations
+
+from functools import partial
 
 import numpy as np
 
@@ -21,7 +25,8 @@ def _params() -> dict[str, ParamSpec]:
     return params
 
 
-def run_grasp_task(params: dict, *, device: str = "cpu", seed: int = 0):
+def run_grasp_task(params: dict, *, device: str = "cpu", seed: int = 0,
+                   model: str = "hand-grasp"):
     from .grasp import run_grasp
 
     N = len(params["depth"])
@@ -34,8 +39,8 @@ def run_grasp_task(params: dict, *, device: str = "cpu", seed: int = 0):
         idx = np.flatnonzero(groups == g)
         values = {k: np.asarray(params[k])[idx] for k in GRASP_PARAMS}
         dt = float(params["dt"][idx[0]])
-        run = run_grasp(values, dt=dt, record_every=max(1, int(round(0.01 / dt))),
-                        device=device)
+        run = run_grasp(values, model=model, dt=dt,
+                        record_every=max(1, int(round(0.01 / dt))), device=device)
         for k in GRASP_SCORE_DOCS:
             out[k][idx] = run.scores[k]
         out["status"][idx] = run.scores["status"]
@@ -47,3 +52,10 @@ GRASP = register_task(Task(
     run=run_grasp_task, bytes_per_instance=256 * 1024,
     doc="hand on a moving wrist: reach, close (finger EPs inside the cylinder), lift, hold, "
         "release"))
+
+HUMANOID_GRASP = register_task(Task(
+    name="humanoid-grasp", params=_params(),
+    outputs={**GRASP_SCORE_DOCS, "status": STATUS_DOC},
+    run=partial(run_grasp_task, model="humanoid"), bytes_per_instance=512 * 1024,
+    doc="the fixed-base humanoid's right arm and hand: reach, close (finger EPs inside the "
+        "cylinder), lift, hold, release"))
