@@ -13,6 +13,14 @@ when ``tendon_lengthspring`` is updated between steps.
 
 An instance whose state becomes non-finite or faster than ``max_speed`` is flagged DIVERGED and
 stops; threads never share data, so it cannot affect any other instance.
+
+Floating origin (``Params.recentre_dof >= 0``, the planar base's forward slide): the dynamics
+work in world-frame spatial quantities, whose terms grow with the distance from the origin
+(``v + w x p``) and cancel; in float32 a walker 27 m out diverged. Whenever the slide passes
+``+-recentre_span`` the world origin moves by that span along the slide's axis (integer metres,
+exact in float32): the slide coordinate and every stiction anchor move back, the shift is
+added to ``State.origin``, and the recorder writes the slide as ``q + origin``. The ground is
+flat and the gait rule uses relative positions only, so nothing else changes.
 """
 
 
@@ -31,7 +39,7 @@ RK4 = 1
 
 
 def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
-    scalar = T.scalar
+    scalar, vec3 = T.scalar, T.vec3
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     Contact = contacts.Contact
     FreeBody = fb.FreeBody
@@ -60,6 +68,9 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
         fall_body: int  # body whose origin height decides FALLEN (-1: never)
         fall_height: scalar  # m
         gait: Gait  # state-dependent walking EPs (kernels/gait.py; enabled = 0: none)
+        recentre_dof: int  # floating origin along this world slide (-1: none; docstring)
+        recentre_span: scalar  # m, the origin moves by this much at a time
+        recentre_axis: vec3  # the slide's world axis
 
     @wp.struct
     class State:
@@ -74,6 +85,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
         status: wp.array(dtype=wp.int32)
         push_left: wp.array(dtype=wp.int32)  # steps left of the push in force
         push_fired: wp.array(dtype=wp.int32)  # 1 once the current EP's push has fired
+        origin: wp.array(dtype=scalar)  # floating origin: the slide's shift so far, m
         # the free cylinder (enabled = 0: none). Params.contact.obj.body holds the same arrays,
         # so that the hand's contact forces (inside forward_dynamics) can reach it
         body: FreeBody
@@ -204,6 +216,31 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
         return ok
 
     @wp.func
+    def recentre(m: ModelArrays, p: Params, x: State, i: int):
+        """Floating origin (module docstring): move the origin by a span along the slide."""
+        d = p.recentre_dof
+        if d >= 0:
+            shift = scalar(0.0)
+            if x.q[i, d] > p.recentre_span:
+                shift = p.recentre_span
+            elif x.q[i, d] < -p.recentre_span:
+                shift = -p.recentre_span
+            if shift != scalar(0.0):
+                x.q[i, d] = x.q[i, d] - shift
+                x.origin[i] = x.origin[i] + shift
+                if p.contact.enabled != 0:
+                    for k in range(m.n_contacts):
+                        p.contact.anchor[i, k] = p.contact.anchor[i, k] - shift * p.recentre_axis
+
+    @wp.func
+    def slide_offset(p: Params, x: State, i: int, j: int):
+        """What the floating origin took off coordinate j (0 for every other coordinate)."""
+        offset = scalar(0.0)
+        if j == p.recentre_dof:
+            offset = x.origin[i]
+        return offset
+
+    @wp.func
     def maybe_switch_ep(m: ModelArrays, p: Params, x: State, i: int):
         """Set the next EP once the posture is within switch_tol of the current one (paper
         §III-A), or, for EPs with a hold time, once that many steps have passed (gait phases);
@@ -220,7 +257,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
             else:
                 dist2 = scalar(0.0)
                 for j in range(m.n_dof):
-                    d = x.q[i, j] - p.ep_q[i, e, j]
+                    d = x.q[i, j] + slide_offset(p, x, i, j) - p.ep_q[i, e, j]
                     dist2 = dist2 + d * d
                 tol = p.switch_tol[i]
                 switch = dist2 < tol * tol
@@ -243,11 +280,13 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
     def record_frame(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch, i: int,
                      frame: int):
         for j in range(m.n_dof):
-            r.q[i, frame, j] = x.q[i, j]
+            r.q[i, frame, j] = x.q[i, j] + slide_offset(p, x, i, j)
             r.qd[i, frame, j] = x.qd[i, j]
         r.energy[i, frame] = dyn.mechanical_energy(m, i, x.q, x.qd, x.rest, p.stiffness,
                                                    p.spring_mode, s)
         hand = kin.world_point(i, m.ee_body, m.ee_point, s)  # kinematics from the energy call
+        if p.recentre_dof >= 0:
+            hand = hand + x.origin[i] * p.recentre_axis
         for c in range(3):
             r.hand[i, frame, c] = hand[c]
         if p.contact.enabled != 0:
@@ -292,6 +331,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
             else:
                 euler_step(m, p, x, w, s, i)
             objc.step_object(p.contact.obj, x.body, i, m.gravity, p.dt)
+            recentre(m, p, x, i)
             x.step[i] = x.step[i] + 1
             x.ramp_step[i] = x.ramp_step[i] + 1
             if is_diverged(m, p, x, i) or not object_finite(x, i):

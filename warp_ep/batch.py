@@ -282,6 +282,26 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
     sim.check_device(device)
 
 
+#: m, the floating origin's step along a planar base's forward slide (kernels/step.py)
+RECENTRE_SPAN = 1.0
+
+
+def floating_origin_slide(model) -> int:
+    """The coordinate the step kernel keeps near 0 by moving the world origin (kernels/step.py):
+    a slide joint on the world whose axis, in the world, is horizontal (the planar humanoid's
+    ``base_x``); -1 if the model has none. Along such a slide the dynamics are invariant (flat
+    ground, gravity normal to it), so only float32 round-off changes."""
+    from .models.model import PRISMATIC
+
+    for j in range(model.n_dof):
+        if model.parent[j] != -1 or model.joint_type[j] != PRISMATIC or j in model.spring_dof:
+            continue  # (a spring on the slide pulls from a world point: not invariant)
+        axis = model.joint_rot[j] @ model.joint_axis[j]
+        if abs(axis[2]) < 1e-12 and np.allclose(model.joint_rot[j], np.eye(3)):
+            return j
+    return -1
+
+
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
                   max_speed, settle_speed, progress, launch_steps, ground=None,
                   fall_body=None, fall_height=0.0, cylinder=None, table=None,
@@ -327,9 +347,14 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
     p.fall_height = T.scalar(fall_height)
     p.gait = gait_struct(batch.gait, precision, device)
+    slide = floating_origin_slide(model) if cylinder is None else -1
+    p.recentre_dof = slide
+    p.recentre_span = T.scalar(RECENTRE_SPAN)
+    p.recentre_axis = T.vec3(*(model.joint_axis[slide] if slide >= 0 else (0.0, 0.0, 0.0)))
 
     x = K.step.State()
     x.q, x.qd = arr(batch.q_initial), arr(batch.qd_initial)
+    x.origin = wp.zeros(N, dtype=T.scalar, device=device)
     x.rest, x.ramp_from = arr(rest0), arr(rest0)
     x.ep_index = wp.zeros(N, dtype=wp.int32, device=device)
     x.ramp_step = wp.zeros(N, dtype=wp.int32, device=device)
@@ -449,6 +474,7 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     p.spring_mode = SPRING_MODES[spring_mode]
     p.contact = sim.contact_params(precision, None, M, model.n_contacts, device)
     p.gait = gait_struct(None, precision, device)
+    p.recentre_dof = -1
     x = K.step.State()
     x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))
     w = K.step.Work()
