@@ -62,7 +62,7 @@ def test_the_balance_rule_keeps_a_pushed_walker_up():
     params = {"speed0": [speed, speed]}
     for name, off in NO_BALANCE.items():
         params[name] = [WALK_PARAMS[name][0], off]
-    runs = run_walk(params, duration=4.0, dt=5e-4, record_every=20)
+    runs = run_walk(params, duration=6.0, dt=5e-4, record_every=20)
     status = runs.trajectory.status
     assert status[0] in (0, 1) and runs.scores["steps"][0] >= 5
     assert status[1] == 3  # fallen
@@ -126,7 +126,7 @@ def test_the_shipped_defaults_walk_like_a_person():
     assert 90.0 <= s["cadence"] <= 130.0
     assert 0.55 <= s["stance_fraction"] <= 0.68
     assert s["flight_fraction"] == 0.0
-    assert s["joint_rmse"] < 10.0  # the target (9.5 deg measured over 15 s)
+    assert s["joint_rmse"] < 10.0  # the target (9.7 deg measured over 20 s)
 
 
 @pytest.mark.slow

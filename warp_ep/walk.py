@@ -42,30 +42,30 @@ DEG = np.pi / 180.0
 
 #: walking parameters: name -> (default, low, high, doc)
 WALK_PARAMS = {
-    "stiffness_scale": (2.08, 0.05, 20.0, "factor on every spring's default K"),
-    "damping_scale": (1.88, 0.0, 20.0, "factor on every spring's default B"),
-    "lift_time": (0.277, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
-    "min_swing_time": (0.22, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
+    "stiffness_scale": (2.0, 0.05, 20.0, "factor on every spring's default K"),
+    "damping_scale": (1.86, 0.0, 20.0, "factor on every spring's default B"),
+    "lift_time": (0.29, 0.02, 1.0, "duration of the lift-off EP (0 and 2), s"),
+    "min_swing_time": (0.207, 0.0, 1.0, "least duration of the reach EP (1 and 3) before a "
                        "touchdown ends it, s"),
-    "push": (0.0064, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
-    "push_time": (0.122, 0.0, 0.5, "push-off duration, s"),
-    "swing_hip": (41.4, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
-    "swing_hip_late": (17.6, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
-    "c_d": (0.248, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
+    "push": (0.00583, 0.0, 0.1, "push-off: back ankle rest length increase, m"),
+    "push_time": (0.0978, 0.0, 0.5, "push-off duration, s"),
+    "swing_hip": (42.3, -30.0, 80.0, "swing thigh world angle during lift-off, deg"),
+    "swing_hip_late": (15.8, -30.0, 80.0, "swing thigh world angle while reaching, deg"),
+    "c_d": (0.352, -5.0, 5.0, "swing thigh angle per m of centre of mass ahead of the stance "
             "ankle, rad/m"),
-    "c_v": (-0.303, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
-    "swing_knee": (52.7, 0.0, 120.0, "swing knee during lift-off, deg"),
-    "swing_knee_late": (2.2, 0.0, 120.0, "swing knee while reaching, deg"),
-    "swing_ankle": (11.8, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
-    "stance_knee": (5.02, 0.0, 60.0, "stance knee, deg"),
-    "stance_ankle": (3.9, -40.0, 20.0, "stance ankle, deg"),
-    "torso_lean": (9.84, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
-    "pelvis_pitch": (7.74, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
-    "pelvis_gain": (0.824, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
-    "pelvis_damping": (0.0744, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
+    "c_v": (-0.263, -5.0, 5.0, "swing thigh angle per m/s of centre of mass speed, rad s/m"),
+    "swing_knee": (55.2, 0.0, 120.0, "swing knee during lift-off, deg"),
+    "swing_knee_late": (2.88, 0.0, 120.0, "swing knee while reaching, deg"),
+    "swing_ankle": (12.3, -40.0, 20.0, "swing ankle (dorsiflexion positive), deg"),
+    "stance_knee": (6.14, 0.0, 60.0, "stance knee, deg"),
+    "stance_ankle": (4.16, -40.0, 20.0, "stance ankle, deg"),
+    "torso_lean": (10.0, -10.0, 30.0, "upper trunk world pitch (forward positive), deg"),
+    "pelvis_pitch": (7.88, -20.0, 30.0, "pelvis world pitch held by the stance hip, deg"),
+    "pelvis_gain": (0.871, 0.0, 10.0, "stance hip rest angle per rad of pelvis pitch error"),
+    "pelvis_damping": (0.0696, 0.0, 1.0, "stance hip rest angle per rad/s of pelvis pitch rate, s"),
     "arm_swing": (0.6, 0.0, 2.0, "shoulder flexion per degree of swing thigh angle"),
-    "speed0": (0.562, 0.0, 3.0, "initial forward speed, m/s"),
-    "lean": (3.62, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
+    "speed0": (0.522, 0.0, 3.0, "initial forward speed, m/s"),
+    "lean": (3.53, -5.0, 15.0, "initial forward lean of the whole body about the ankles, deg"),
 }
 N_EPS = 4
 
