@@ -70,7 +70,7 @@ WALK_PARAMS = {
 N_EPS = 4
 
 #: running (paper §III-B: a larger push gives running): found by `warp-ep walk-search --goal
-#: run` (docs/walking.md): a push 9 times the walking push (32.8 mm for 0.12 s), stiffer springs,
+#: run` (docs/walking.md): a push 5.6 times the walking push (32.8 mm for 0.12 s), stiffer springs,
 #: a short lift-off and more forward lean; a flight phase of >= 40 ms on every stride
 RUN_PARAMS = {
     "stiffness_scale": 2.65,
