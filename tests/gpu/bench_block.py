@@ -36,6 +36,25 @@ def timed(run, repeats):
     return statistics.median(times)
 
 
+def kernel_info(device, n_bodies, block_dim):
+    """Registers per thread and local (spill) memory of the two compiled CUDA kernels."""
+    from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
+
+    from warp_ep import simulator as sim
+    from warp_ep.gpu_block import block_kernels
+
+    info = {"kernel_info": True, "device": device}
+    kernels = {"thread": (sim.kernels("float32").step.simulate, None),
+               "block": (block_kernels("float32", n_bodies, block_dim).simulate_block,
+                         block_dim)}
+    for name, (kernel, dim) in kernels.items():
+        try:
+            info[name] = get_cuda_kernel_properties(kernel, device, dim)
+        except Exception as err:  # the figures are informative only
+            info[name] = repr(err)
+    return info
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--device", default="cuda")
@@ -70,6 +89,8 @@ def main(argv=None):
                               "batch": n, "steps": args.steps, "precision": "float32",
                               "seconds": seconds,
                               "instance_steps_per_s": n * args.steps / seconds}), flush=True)
+    if args.device.startswith("cuda"):
+        print(json.dumps(kernel_info(args.device, model.n_dof, block_dim)), flush=True)
     if args.parity_batch:
         batch = bench_batch(model, args.parity_batch, seed=7)
         block = simulate_block(batch, duration=1.0, device=args.device, block_dim=block_dim)
