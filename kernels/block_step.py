@@ -44,9 +44,11 @@ from .step import DIVERGED, FALLEN
 
 
 def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
-                    n_bodies: int, block_dim: int):
+                    n_bodies: int, block_dim: int, min_blocks: int = 0):
     """The block kernel for trees of exactly ``n_bodies`` bodies (tile shapes are compile-time
-    constants) launched with ``block_dim`` lanes per instance."""
+    constants) launched with ``block_dim`` lanes per instance. ``min_blocks > 0`` asks CUDA for
+    that many resident blocks per SM (``__launch_bounds__``), capping registers per thread at
+    65536 / (block_dim * min_blocks); 0 leaves the register count to the compiler."""
     if block_dim < n_bodies:
         raise ValueError(f"block_dim {block_dim} < n_bodies {n_bodies}: one lane per body")
     scalar, vec3, vec6, mat33, mat66 = T.scalar, T.vec3, T.vec6, T.mat33, T.mat66
@@ -99,19 +101,28 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
         force: vec6
 
     @wp.func
-    def body_frame(m: ModelArrays, b: int, parent_rot: mat33, parent_pos: vec3, q: scalar):
-        """Forward kinematics of one body (kinematics.py): R_b, x_b and S_b."""
-        frame_rot = parent_rot * m.joint_rot[b]
-        frame_pos = parent_pos + parent_rot * m.joint_pos[b]
-        axis = frame_rot * m.joint_axis[b]
-        rot = frame_rot
-        pos = frame_pos
+    def joint_local(m: ModelArrays, b: int, q: scalar):
+        """The parts of body b's forward kinematics (kinematics.py) that need no parent:
+        its rotation in the parent frame, ``joint_rot_b Rot(joint_axis_b, q_b)`` (revolute) or
+        ``joint_rot_b`` (prismatic), and the joint axis in the parent frame."""
+        local_rot = m.joint_rot[b]
+        if m.joint_type[b] == 0:
+            local_rot = local_rot * sp.axis_angle(m.joint_axis[b], q)
+        return local_rot, m.joint_rot[b] * m.joint_axis[b]
+
+    @wp.func
+    def body_frame(m: ModelArrays, b: int, parent_rot: mat33, parent_pos: vec3, q: scalar,
+                   local_rot: mat33, local_axis: vec3):
+        """R_b = R_p R_local, x_b = x_p + R_p joint_pos_b (+ a q_b if prismatic), and
+        S_b = (a, x_b x a) (revolute) or (0, a) with the world axis a = R_p local_axis."""
+        rot = parent_rot * local_rot
+        pos = parent_pos + parent_rot * m.joint_pos[b]
+        axis = parent_rot * local_axis
         motion = sp.join(vec3(), axis)
         if m.joint_type[b] == 0:
-            rot = frame_rot * sp.axis_angle(m.joint_axis[b], q)
-            motion = sp.join(axis, wp.cross(frame_pos, axis))
+            motion = sp.join(axis, wp.cross(pos, axis))
         else:
-            pos = frame_pos + axis * q
+            pos = pos + axis * q
         return rot, pos, motion
 
     @wp.func
@@ -132,7 +143,10 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
     def block_sum(value: scalar):
         return wp.tile_sum(wp.tile(value))[0]
 
-    @wp.kernel(enable_backward=False, module=f"warp_ep_block_{T.precision}_{n_bodies}")
+    bounds = (block_dim, min_blocks) if min_blocks > 0 else None
+
+    @wp.kernel(enable_backward=False, launch_bounds=bounds,
+               module=f"warp_ep_block_{T.precision}_{n_bodies}_{min_blocks}")
     def simulate_block(m: ModelArrays, tree: Tree, p: BlockParams, x: BlockState,
                        num_steps: int):
         i, lane = wp.tid()
@@ -173,7 +187,9 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
             frac = wp.min(scalar(ramp_step + 1) / scalar(ramp_len), scalar(1.0))
             rest = ramp_from + (target_rest - ramp_from) * frac
 
-            # pass 1, root to leaves: R_b, x_b, S_b, v_b = v_p + S_b qd_b, c_b = v_b x S_b qd_b
+            # pass 1, root to leaves: R_b, x_b, S_b, v_b = v_p + S_b qd_b, c_b = v_b x S_b qd_b;
+            # what needs no parent is done first, on all lanes at once, to shorten the levels
+            local_rot, local_axis = joint_local(m, b, q)
             rot = wp.identity(n=3, dtype=scalar)
             pos = vec3()
             motion = vec6()
@@ -191,7 +207,8 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
                         parent_rot = pf.rot
                         parent_pos = pf.pos
                         parent_vel = pf.vel
-                    rot, pos, motion = body_frame(m, b, parent_rot, parent_pos, q)
+                    rot, pos, motion = body_frame(m, b, parent_rot, parent_pos, q, local_rot,
+                                                   local_axis)
                     joint_vel = motion * qd
                     vel = parent_vel + joint_vel
                     bias_acc = sp.cross_motion(vel, joint_vel)
@@ -217,6 +234,14 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
             f_ext = sp.force_at(at_b, force_on_b)
             reaction = sp.force_at(at_a, force_on_b)  # -(force on the parent), see docstring
 
+            # pass 1b, all lanes at once: the body's own I_b and p_b = v_b x* I_b v_b - f_ext,b,
+            # parked in its own message slot until its level of pass 2 replaces them
+            own = Message()
+            if active:
+                own.inertia = world_inertia(m, b, rot, pos)
+                own.force = sp.cross_force(vel, own.inertia * vel) - f_ext
+            wp.tile_scatter_masked(messages, b, own, active)
+
             # pass 2, leaves to root: I^A, p^A, U = I^A S, D, u = -S . p^A (no joint torques)
             u_vec = vec6()
             d_inv = scalar(0.0)
@@ -225,8 +250,9 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
                 mine = active and depth == tree.n_levels - 1 - r
                 message_out = Message()
                 if mine:
-                    inertia = world_inertia(m, b, rot, pos)
-                    force = sp.cross_force(vel, inertia * vel) - f_ext
+                    mine_own = messages[b]
+                    inertia = mine_own.inertia
+                    force = mine_own.force
                     first = tree.child_start[b]
                     last = tree.child_start[b + 1]
                     if last > first:
@@ -305,4 +331,4 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
 
     return SimpleNamespace(Tree=Tree, BlockParams=BlockParams, BlockState=BlockState,
                            simulate_block=simulate_block, block_dim=block_dim,
-                           n_bodies=n_bodies)
+                           n_bodies=n_bodies, min_blocks=min_blocks)

@@ -51,7 +51,9 @@ def test_block_matches_thread_kernel_humanoid_float32():
     float32_error = np.abs(final_q(thread) - final_q(exact)).max()
     gap = np.abs(block.q - final_q(thread)).max()
     assert gap < 2e-5 and gap < 3 * float32_error, (gap, float32_error)
-    assert np.abs(block.qd - thread.qd[:, -1]).max() < 1e-3
+    # the light finger joints are stiff: float32 qd itself is ~1e-3 rad/s from float64 there
+    qd_float32_error = np.abs(thread.qd[:, -1] - exact.qd[:, -1]).max()
+    assert np.abs(block.qd - thread.qd[:, -1]).max() < 3 * qd_float32_error
 
 
 def test_block_switches_eps_at_the_same_steps():

@@ -83,11 +83,11 @@ def default_block_dim(n_bodies: int) -> int:
 
 
 @lru_cache(maxsize=None)
-def block_kernels(precision: str, n_bodies: int, block_dim: int):
+def block_kernels(precision: str, n_bodies: int, block_dim: int, min_blocks: int = 0):
     K = sim.kernels(precision)
     from warp_ep.kernels.block_step import make_block_step
 
-    return make_block_step(K.types, K.spatial, K.structs, n_bodies, block_dim)
+    return make_block_step(K.types, K.spatial, K.structs, n_bodies, block_dim, min_blocks)
 
 
 @contextmanager
@@ -106,10 +106,13 @@ def _cpu_blocks(device: str):
 def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
                    device: str = "cuda", precision: str = "float32", max_speed: float = 1e3,
                    settle_speed: float = 1e-2, block_dim: int | None = None,
-                   integrator: str = "euler", ground=None) -> BlockResult:
+                   min_blocks: int = 0, integrator: str = "euler",
+                   ground=None) -> BlockResult:
     """Integrate every instance of ``batch`` for ``duration`` s with the block kernel; the
     physics, EP ramp (Eq. 8), switching and divergence rules are those of
-    :func:`warp_ep.batch.simulate` (semi-implicit Euler)."""
+    :func:`warp_ep.batch.simulate` (semi-implicit Euler). ``min_blocks``: see
+    :func:`warp_ep.kernels.block_step.make_block_step` (CUDA only; 0 = the compiler's
+    choice)."""
     from .batch import _check_run_options
 
     _check_run_options(duration, dt, integrator, 1, device, precision, 1, max_speed)
@@ -133,8 +136,10 @@ def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
         raise InputError("block_dim", block_dim,
                          f"must be a multiple of 32 in [{default_block_dim(n)}, 1024]")
 
+    if not (isinstance(min_blocks, (int, np.integer)) and 0 <= min_blocks <= 32):
+        raise InputError("min_blocks", min_blocks, "must be an integer in [0, 32]")
     wp, K = sim.warp(), sim.kernels(precision)
-    B = block_kernels(precision, n, block_dim)
+    B = block_kernels(precision, n, block_dim, int(min_blocks))
     T = K.types
     N, E, S = len(batch), batch.ep_q.shape[1], model.n_springs
     steps = int(round(duration / dt))

@@ -36,7 +36,7 @@ def timed(run, repeats):
     return statistics.median(times)
 
 
-def kernel_info(device, n_bodies, block_dim):
+def kernel_info(device, n_bodies, block_dim, min_blocks):
     """Registers per thread and local (spill) memory of the two compiled CUDA kernels."""
     from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
 
@@ -44,9 +44,10 @@ def kernel_info(device, n_bodies, block_dim):
     from warp_ep.gpu_block import block_kernels
 
     info = {"kernel_info": True, "device": device}
-    kernels = {"thread": (sim.kernels("float32").step.simulate, None),
-               "block": (block_kernels("float32", n_bodies, block_dim).simulate_block,
-                         block_dim)}
+    kernels = {"thread": (sim.kernels("float32").step.simulate, None)}
+    for k in min_blocks:
+        kernels[f"block_min_blocks_{k}"] = (
+            block_kernels("float32", n_bodies, block_dim, k).simulate_block, block_dim)
     for name, (kernel, dim) in kernels.items():
         try:
             info[name] = get_cuda_kernel_properties(kernel, device, dim)
@@ -64,6 +65,9 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--block-dim", type=int, default=None)
+    parser.add_argument("--min-blocks", type=int, action="append",
+                        help="repeatable: block kernel variants with __launch_bounds__(block_dim,"
+                             " MIN_BLOCKS); default 0 (the compiler's register count)")
     parser.add_argument("--parity-batch", type=int, default=8192)
     parser.add_argument("--kernel", action="append", choices=["thread", "block"],
                         help="repeatable; default both")
@@ -71,26 +75,31 @@ def main(argv=None):
     model = get_model(args.model)
     dt = 1e-3
     block_dim = args.block_dim or default_block_dim(model.n_dof)
-    kernels = args.kernel or ["thread", "block"]
+    min_blocks = args.min_blocks or [0]
+    variants = [("thread", 0)] if "thread" in (args.kernel or ["thread"]) else []
+    if "block" in (args.kernel or ["block"]):
+        variants += [("block", k) for k in min_blocks]
     for n in args.batch or [8192, 32768, 131072]:
         batch = bench_batch(model, n)
-        for kernel in kernels:
-            def run(steps, kernel=kernel):
+        for kernel, k in variants:
+            def run(steps, kernel=kernel, k=k):
                 duration = (steps or args.steps) * dt
                 if kernel == "thread":
                     simulate(batch, duration=duration, dt=dt, record_every=steps or args.steps,
                              device=args.device)
                 else:
                     simulate_block(batch, duration=duration, dt=dt, device=args.device,
-                                   block_dim=block_dim)
+                                   block_dim=block_dim, min_blocks=k)
             seconds = timed(run, args.repeats)
             print(json.dumps({"model": args.model, "device": args.device, "kernel": kernel,
                               "block_dim": block_dim if kernel == "block" else None,
+                              "min_blocks": k if kernel == "block" else None,
                               "batch": n, "steps": args.steps, "precision": "float32",
                               "seconds": seconds,
                               "instance_steps_per_s": n * args.steps / seconds}), flush=True)
     if args.device.startswith("cuda"):
-        print(json.dumps(kernel_info(args.device, model.n_dof, block_dim)), flush=True)
+        print(json.dumps(kernel_info(args.device, model.n_dof, block_dim, min_blocks)),
+              flush=True)
     if args.parity_batch:
         batch = bench_batch(model, args.parity_batch, seed=7)
         block = simulate_block(batch, duration=1.0, device=args.device, block_dim=block_dim)
