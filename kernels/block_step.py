@@ -331,4 +331,6 @@ def make_block_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
 
     return SimpleNamespace(Tree=Tree, BlockParams=BlockParams, BlockState=BlockState,
                            simulate_block=simulate_block, block_dim=block_dim,
-                           n_bodies=n_bodies, min_blocks=min_blocks)
+                           n_bodies=n_bodies, min_blocks=min_blocks, joint_local=joint_local,
+                           body_frame=body_frame, world_inertia=world_inertia,
+                           block_any=block_any, block_sum=block_sum)

@@ -1,4 +1,5 @@
-"""The block-per-instance kernel (kernels/block_step.py) against the thread-per-instance one.
+"""The block-per-instance kernels (kernels/block_step.py: a lane per body; kernels/warp_step.py:
+a warp per instance, state in shared memory) against the thread-per-instance one.
 
 On the CPU Warp runs a block's lanes as cooperative fibers, so these run the same kernel source
 as CUDA, barriers included; the `-m cuda` test repeats the parity check on the GPU.
@@ -38,11 +39,15 @@ def test_tree_levels_of_the_humanoid():
     assert child_start[-1] == np.sum(parent >= 0)
 
 
-def test_block_matches_thread_kernel_humanoid_float32():
+KERNELS = ["block", "warp"]
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_block_matches_thread_kernel_humanoid_float32(kernel):
     """Same physics in float32: the two kernels differ only in the order f_ext is summed, so
     after 1 s they agree far inside float32's own distance from float64."""
     batch = bench_batch(HUMANOID, 8)
-    block = simulate_block(batch, duration=1.0, device="cpu")
+    block = simulate_block(batch, duration=1.0, device="cpu", kernel=kernel)
     thread = simulate(batch, duration=1.0, record_every=1000, device="cpu")
     exact = simulate(batch, duration=1.0, record_every=1000, device="cpu", precision="float64")
     assert np.all(block.status == thread.status)
@@ -56,9 +61,10 @@ def test_block_matches_thread_kernel_humanoid_float32():
     assert np.abs(block.qd - thread.qd[:, -1]).max() < 3 * qd_float32_error
 
 
-def test_block_switches_eps_at_the_same_steps():
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_block_switches_eps_at_the_same_steps(kernel):
     batch = two_ep_batch(HUMANOID, 6)
-    block = simulate_block(batch, duration=1.0, device="cpu")
+    block = simulate_block(batch, duration=1.0, device="cpu", kernel=kernel)
     thread = simulate(batch, duration=1.0, record_every=1000, device="cpu")
     assert np.all(thread.ep_start_step[:, 1] > 0)  # every instance reached its second EP
     assert np.array_equal(block.ep_start_step, thread.ep_start_step)
@@ -66,22 +72,24 @@ def test_block_switches_eps_at_the_same_steps():
     assert np.abs(block.q - final_q(thread)).max() < 2e-5
 
 
-def test_block_matches_thread_kernel_arm3():
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_block_matches_thread_kernel_arm3(kernel):
     arm = get_model("arm3")
     batch = two_ep_batch(arm, 5, seed=1)
-    block = simulate_block(batch, duration=0.5, device="cpu")
+    block = simulate_block(batch, duration=0.5, device="cpu", kernel=kernel)
     thread = simulate(batch, duration=0.5, record_every=500, device="cpu")
     assert np.array_equal(block.ep_start_step, thread.ep_start_step)
     assert np.abs(block.q - final_q(thread)).max() < 2e-5
 
 
-def test_one_diverging_instance_leaves_the_others_alone():
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_one_diverging_instance_leaves_the_others_alone(kernel):
     batch = bench_batch(HUMANOID, 4)
-    clean = simulate_block(batch, duration=0.3, device="cpu")
+    clean = simulate_block(batch, duration=0.3, device="cpu", kernel=kernel)
     bad = batch.select(slice(None))
     bad.stiffness = bad.stiffness.copy()
     bad.stiffness[2] = 1e9
-    mixed = simulate_block(bad, duration=0.3, device="cpu")
+    mixed = simulate_block(bad, duration=0.3, device="cpu", kernel=kernel)
     thread = simulate(bad, duration=0.3, record_every=300, device="cpu")
     assert mixed.status[2] == 2 and thread.status[2] == 2
     others = np.arange(4) != 2
@@ -94,6 +102,8 @@ def test_one_diverging_instance_leaves_the_others_alone():
     ({"integrator": "rk4"}, "integrator"),
     ({"block_dim": 16}, "block_dim"),
     ({"block_dim": 48}, "block_dim"),
+    ({"kernel": "tile"}, "kernel"),
+    ({"min_blocks": -1}, "min_blocks"),
 ])
 def test_refuses_what_it_does_not_cover(kwargs, field):
     batch = bench_batch(HUMANOID, 2)
@@ -114,14 +124,15 @@ def test_refuses_floating_base_and_joint_springs():
 
 
 @pytest.mark.cuda
-def test_cuda_block_matches_cuda_thread_kernel():
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_cuda_block_matches_cuda_thread_kernel(kernel):
     import warp as wp
 
     wp.init()
     if wp.get_cuda_device_count() == 0:
         pytest.skip("no CUDA device")
     batch = bench_batch(HUMANOID, 2048)
-    block = simulate_block(batch, duration=1.0, device="cuda")
+    block = simulate_block(batch, duration=1.0, device="cuda", kernel=kernel)
     thread = simulate(batch, duration=1.0, record_every=1000, device="cuda")
     cpu = simulate(batch, duration=1.0, record_every=1000, device="cpu")
     assert np.array_equal(block.status, thread.status)

@@ -90,6 +90,18 @@ def block_kernels(precision: str, n_bodies: int, block_dim: int, min_blocks: int
     return make_block_step(K.types, K.spatial, K.structs, n_bodies, block_dim, min_blocks)
 
 
+KERNELS = ("block", "warp")
+
+
+@lru_cache(maxsize=None)
+def warp_kernels(precision: str, n_bodies: int):
+    K = sim.kernels(precision)
+    from warp_ep.kernels.warp_step import make_warp_step
+
+    B = block_kernels(precision, n_bodies, default_block_dim(n_bodies))
+    return make_warp_step(K.types, K.spatial, K.structs, B, n_bodies)
+
+
 @contextmanager
 def _cpu_blocks(device: str):
     """On the CPU, run a block's lanes as fibers (warp.config.enable_cpu_blocks) for one launch."""
@@ -106,13 +118,15 @@ def _cpu_blocks(device: str):
 def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
                    device: str = "cuda", precision: str = "float32", max_speed: float = 1e3,
                    settle_speed: float = 1e-2, block_dim: int | None = None,
-                   min_blocks: int = 0, integrator: str = "euler",
+                   min_blocks: int = 0, kernel: str = "block", integrator: str = "euler",
                    ground=None) -> BlockResult:
     """Integrate every instance of ``batch`` for ``duration`` s with the block kernel; the
     physics, EP ramp (Eq. 8), switching and divergence rules are those of
     :func:`warp_ep.batch.simulate` (semi-implicit Euler). ``min_blocks``: see
     :func:`warp_ep.kernels.block_step.make_block_step` (CUDA only; 0 = the compiler's
-    choice)."""
+    choice). ``kernel``: "block" (kernels/block_step.py: a lane per body, its state in
+    registers) or "warp" (kernels/warp_step.py: one warp per instance, lanes loop over the
+    bodies, all per-body state in shared memory; block_dim and min_blocks do not apply)."""
     from .batch import _check_run_options
 
     _check_run_options(duration, dt, integrator, 1, device, precision, 1, max_speed)
@@ -124,6 +138,8 @@ def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
         raise InputError("ground", ground, "the block kernel has no contact")
     if batch.spring_mode != "muscle":
         raise InputError("spring_mode", batch.spring_mode, "the block kernel has muscle springs only")
+    if kernel not in KERNELS:
+        raise InputError("kernel", kernel, f"must be one of {list(KERNELS)}")
     gait = batch.gait_arrays()
     if batch.gait is not None or (gait["ep_hold_steps"] != 0).any() \
             or (gait["cycle_start"] >= 0).any() or (gait["push_contact"] >= 0).any():
@@ -179,9 +195,13 @@ def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
     x.step = wp.zeros(N, dtype=wp.int32, device=device)
     x.status = wp.zeros(N, dtype=wp.int32, device=device)
 
+    launched, lanes = B.simulate_block, block_dim
+    if kernel == "warp":
+        W = warp_kernels(precision, n)
+        launched, lanes = W.simulate_warp, W.block_dim
     with _cpu_blocks(device):
-        wp.launch_tiled(B.simulate_block, dim=[N], inputs=[m, tree, p, x, steps],
-                        block_dim=block_dim, device=device)
+        wp.launch_tiled(launched, dim=[N], inputs=[m, tree, p, x, steps], block_dim=lanes,
+                        device=device)
     status = x.status.numpy().astype(np.int8)
     qd = x.qd.numpy()
     ramp_done = (x.ep_index.numpy() == batch.n_eps - 1) & \

@@ -5,12 +5,14 @@ CPU smoke test:       python tests/gpu/bench_block.py --device cpu --batch 16 --
                           --parity-batch 8
 
 One JSON line per (batch, kernel): model, device, kernel ("thread": kernels/step.py with the
-device's default layout, "block": kernels/block_step.py), batch, steps, seconds,
-instance_steps_per_s. Both are timed the same way as ``warp-ep bench`` (warp_ep.bench): the
-whole simulate call (rest lengths, uploads, the launch, the read-back), after a 10-step warm-up
-that excludes compilation, median of --repeats runs; the two kernels of one batch run back to
-back. Then one "parity" line: after 1 s (float32), max |q_block - q_thread| and, for scale,
-max |q_thread(float32) - q_thread(float64)|, over --parity-batch instances.
+device's default layout, "block": kernels/block_step.py, one per --min-blocks, "warp":
+kernels/warp_step.py), batch, steps, seconds, instance_steps_per_s. All are timed the same way as
+``warp-ep bench`` (warp_ep.bench): the whole simulate call (rest lengths, uploads, the launch,
+the read-back), after a 10-step warm-up that excludes compilation, median of --repeats runs; the
+kernels of one batch run back to back. On CUDA a "kernel_info" line: registers per thread and
+spilled bytes of each kernel. Then one "parity" line: after 1 s (float32), max |q_block -
+q_thread|, max |q_warp - q_thread| and, for scale, max |q_thread(float32) - q_thread(float64)|,
+over --parity-batch instances.
 """
 
 import argparse
@@ -41,13 +43,14 @@ def kernel_info(device, n_bodies, block_dim, min_blocks):
     from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
 
     from warp_ep import simulator as sim
-    from warp_ep.gpu_block import block_kernels
+    from warp_ep.gpu_block import block_kernels, warp_kernels
 
     info = {"kernel_info": True, "device": device}
     kernels = {"thread": (sim.kernels("float32").step.simulate, None)}
     for k in min_blocks:
         kernels[f"block_min_blocks_{k}"] = (
             block_kernels("float32", n_bodies, block_dim, k).simulate_block, block_dim)
+    kernels["warp"] = (warp_kernels("float32", n_bodies).simulate_warp, 32)
     for name, (kernel, dim) in kernels.items():
         try:
             info[name] = get_cuda_kernel_properties(kernel, device, dim)
@@ -69,8 +72,8 @@ def main(argv=None):
                         help="repeatable: block kernel variants with __launch_bounds__(block_dim,"
                              " MIN_BLOCKS); default 0 (the compiler's register count)")
     parser.add_argument("--parity-batch", type=int, default=8192)
-    parser.add_argument("--kernel", action="append", choices=["thread", "block"],
-                        help="repeatable; default both")
+    parser.add_argument("--kernel", action="append", choices=["thread", "block", "warp"],
+                        help="repeatable; default all three")
     args = parser.parse_args(argv)
     model = get_model(args.model)
     dt = 1e-3
@@ -79,6 +82,8 @@ def main(argv=None):
     variants = [("thread", 0)] if "thread" in (args.kernel or ["thread"]) else []
     if "block" in (args.kernel or ["block"]):
         variants += [("block", k) for k in min_blocks]
+    if "warp" in (args.kernel or ["warp"]):
+        variants += [("warp", 0)]
     for n in args.batch or [8192, 32768, 131072]:
         batch = bench_batch(model, n)
         for kernel, k in variants:
@@ -89,10 +94,10 @@ def main(argv=None):
                              device=args.device)
                 else:
                     simulate_block(batch, duration=duration, dt=dt, device=args.device,
-                                   block_dim=block_dim, min_blocks=k)
+                                   block_dim=block_dim, min_blocks=k, kernel=kernel)
             seconds = timed(run, args.repeats)
             print(json.dumps({"model": args.model, "device": args.device, "kernel": kernel,
-                              "block_dim": block_dim if kernel == "block" else None,
+                              "block_dim": {"block": block_dim, "warp": 32}.get(kernel),
                               "min_blocks": k if kernel == "block" else None,
                               "batch": n, "steps": args.steps, "precision": "float32",
                               "seconds": seconds,
@@ -103,6 +108,7 @@ def main(argv=None):
     if args.parity_batch:
         batch = bench_batch(model, args.parity_batch, seed=7)
         block = simulate_block(batch, duration=1.0, device=args.device, block_dim=block_dim)
+        warp = simulate_block(batch, duration=1.0, device=args.device, kernel="warp")
         thread = simulate(batch, duration=1.0, record_every=1000, device=args.device)
         exact = simulate(batch, duration=1.0, record_every=1000, device=args.device,
                          precision="float64")
@@ -112,9 +118,11 @@ def main(argv=None):
             "max_abs_dq_block_vs_thread": float(np.abs(block.q - thread.q[:, -1]).max()),
             "max_abs_dq_thread_f32_vs_f64": float(np.abs(thread.q[:, -1]
                                                          - exact.q[:, -1]).max()),
+            "max_abs_dq_warp_vs_thread": float(np.abs(warp.q - thread.q[:, -1]).max()),
             "median_abs_dq_block_vs_thread": float(np.median(np.abs(block.q
                                                                    - thread.q[:, -1]))),
-            "status_equal": bool(np.array_equal(block.status, thread.status)),
+            "status_equal": bool(np.array_equal(block.status, thread.status)
+                                 and np.array_equal(warp.status, thread.status)),
             "max_abs_q_moved": float(np.abs(thread.q[:, -1] - batch.q_initial).max())}),
             flush=True)
 
