@@ -31,9 +31,10 @@ LANES = 32
 
 
 def make_warp_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
-                   B: SimpleNamespace, n_bodies: int):
+                   B: SimpleNamespace, n_bodies: int, min_blocks: int = 0):
     """The warp kernel for trees of exactly ``n_bodies`` bodies; ``B`` is
-    :func:`make_block_step`'s namespace (structs and helpers shared with the block kernel)."""
+    :func:`make_block_step`'s namespace (structs and helpers shared with the block kernel);
+    ``min_blocks`` as there (``__launch_bounds__(32, min_blocks)``, 0: none)."""
     scalar, vec3, vec6, mat33, mat66 = T.scalar, T.vec3, T.vec6, T.mat33, T.mat66
     ModelArrays = st.ModelArrays
     Tree, BlockParams, BlockState = B.Tree, B.BlockParams, B.BlockState
@@ -108,7 +109,10 @@ def make_warp_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
         out.damping = me.damping
         return out
 
-    @wp.kernel(enable_backward=False, module=f"warp_ep_warp_{T.precision}_{n_bodies}")
+    bounds = (LANES, min_blocks) if min_blocks > 0 else None
+
+    @wp.kernel(enable_backward=False, launch_bounds=bounds,
+               module=f"warp_ep_warp_{T.precision}_{n_bodies}_{min_blocks}")
     def simulate_warp(m: ModelArrays, tree: Tree, p: BlockParams, x: BlockState,
                       num_steps: int):
         i, lane = wp.tid()
@@ -326,4 +330,5 @@ def make_warp_step(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace,
             x.step[i] = step
             x.status[i] = status
 
-    return SimpleNamespace(simulate_warp=simulate_warp, block_dim=LANES, n_bodies=n_bodies)
+    return SimpleNamespace(simulate_warp=simulate_warp, block_dim=LANES, n_bodies=n_bodies,
+                           min_blocks=min_blocks)

@@ -94,12 +94,12 @@ KERNELS = ("block", "warp")
 
 
 @lru_cache(maxsize=None)
-def warp_kernels(precision: str, n_bodies: int):
+def warp_kernels(precision: str, n_bodies: int, min_blocks: int = 0):
     K = sim.kernels(precision)
     from warp_ep.kernels.warp_step import make_warp_step
 
     B = block_kernels(precision, n_bodies, default_block_dim(n_bodies))
-    return make_warp_step(K.types, K.spatial, K.structs, B, n_bodies)
+    return make_warp_step(K.types, K.spatial, K.structs, B, n_bodies, min_blocks)
 
 
 @contextmanager
@@ -126,7 +126,7 @@ def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
     :func:`warp_ep.kernels.block_step.make_block_step` (CUDA only; 0 = the compiler's
     choice). ``kernel``: "block" (kernels/block_step.py: a lane per body, its state in
     registers) or "warp" (kernels/warp_step.py: one warp per instance, lanes loop over the
-    bodies, all per-body state in shared memory; block_dim and min_blocks do not apply)."""
+    bodies, all per-body state in shared memory; block_dim does not apply)."""
     from .batch import _check_run_options
 
     _check_run_options(duration, dt, integrator, 1, device, precision, 1, max_speed)
@@ -197,7 +197,7 @@ def simulate_block(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3,
 
     launched, lanes = B.simulate_block, block_dim
     if kernel == "warp":
-        W = warp_kernels(precision, n)
+        W = warp_kernels(precision, n, int(min_blocks))
         launched, lanes = W.simulate_warp, W.block_dim
     with _cpu_blocks(device):
         wp.launch_tiled(launched, dim=[N], inputs=[m, tree, p, x, steps], block_dim=lanes,

@@ -38,7 +38,7 @@ def timed(run, repeats):
     return statistics.median(times)
 
 
-def kernel_info(device, n_bodies, block_dim, min_blocks):
+def kernel_info(device, n_bodies, block_dim, min_blocks, warp_min_blocks):
     """Registers per thread and local (spill) memory of the two compiled CUDA kernels."""
     from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
 
@@ -50,7 +50,9 @@ def kernel_info(device, n_bodies, block_dim, min_blocks):
     for k in min_blocks:
         kernels[f"block_min_blocks_{k}"] = (
             block_kernels("float32", n_bodies, block_dim, k).simulate_block, block_dim)
-    kernels["warp"] = (warp_kernels("float32", n_bodies).simulate_warp, 32)
+    for k in warp_min_blocks:
+        kernels[f"warp_min_blocks_{k}"] = (warp_kernels("float32", n_bodies, k).simulate_warp,
+                                           32)
     for name, (kernel, dim) in kernels.items():
         try:
             info[name] = get_cuda_kernel_properties(kernel, device, dim)
@@ -71,6 +73,9 @@ def main(argv=None):
     parser.add_argument("--min-blocks", type=int, action="append",
                         help="repeatable: block kernel variants with __launch_bounds__(block_dim,"
                              " MIN_BLOCKS); default 0 (the compiler's register count)")
+    parser.add_argument("--warp-min-blocks", type=int, action="append",
+                        help="repeatable: warp kernel variants, __launch_bounds__(32, N); "
+                             "default 0")
     parser.add_argument("--parity-batch", type=int, default=8192)
     parser.add_argument("--kernel", action="append", choices=["thread", "block", "warp"],
                         help="repeatable; default all three")
@@ -83,7 +88,7 @@ def main(argv=None):
     if "block" in (args.kernel or ["block"]):
         variants += [("block", k) for k in min_blocks]
     if "warp" in (args.kernel or ["warp"]):
-        variants += [("warp", 0)]
+        variants += [("warp", k) for k in args.warp_min_blocks or [0]]
     for n in args.batch or [8192, 32768, 131072]:
         batch = bench_batch(model, n)
         for kernel, k in variants:
@@ -98,13 +103,13 @@ def main(argv=None):
             seconds = timed(run, args.repeats)
             print(json.dumps({"model": args.model, "device": args.device, "kernel": kernel,
                               "block_dim": {"block": block_dim, "warp": 32}.get(kernel),
-                              "min_blocks": k if kernel == "block" else None,
+                              "min_blocks": k if kernel != "thread" else None,
                               "batch": n, "steps": args.steps, "precision": "float32",
                               "seconds": seconds,
                               "instance_steps_per_s": n * args.steps / seconds}), flush=True)
     if args.device.startswith("cuda"):
-        print(json.dumps(kernel_info(args.device, model.n_dof, block_dim, min_blocks)),
-              flush=True)
+        print(json.dumps(kernel_info(args.device, model.n_dof, block_dim, min_blocks,
+                                     args.warp_min_blocks or [0])), flush=True)
     if args.parity_batch:
         batch = bench_batch(model, args.parity_batch, seed=7)
         block = simulate_block(batch, duration=1.0, device=args.device, block_dim=block_dim)
