@@ -15,16 +15,20 @@ goes through shared-memory tiles, one slot per body:
 The tree passes run level by level (tree depth, precomputed on the host): the lanes whose body
 is at the current depth work, every lane then meets at the barrier inside
 ``wp.tile_scatter_masked``, so a body reads its parent's (or children's) slot only after it was
-written. Per step: 3 passes x n_levels barriers plus one block reduction (divergence) and, while
-another EP follows, one more (the switch distance).
+written. What needs neither parent nor children (the joint's local rotation, the spring, each
+body's own inertia and bias force) runs on all lanes at once outside the level loops, which
+shortens the chain of dependent work. Per step: 3 passes x n_levels barriers, one for the
+all-lane phase, one block reduction (divergence) and, while another EP follows, one more (the
+switch distance).
 
 Springs: the block kernel needs spring ``b`` to join a point of body ``parent(b)`` (or the
 world) to a point of body ``b`` (true of the humanoid). Its tension ``F`` (paper Eq. 6) acts on
 body ``b`` as the spatial force ``f_b = (x_b x f, f)``, ``f = -F u``, and on the parent as
 ``-(a x f, f)``; the parent's share is folded into the message of ``b``: since
 ``p^A_p = v_p x* I_p v_p - f_ext,p + ...``, the child adds ``+(a x f, f)`` to what it passes up.
-That is exactly the ABA of dynamics.py (same equations, same order of the per-body algebra), with
-f_ext summed in another order, so the two kernels agree to float round-off.
+That is the ABA of dynamics.py (the same equations); f_ext is summed in another order and a few
+products associate differently (R_p (J Rot) for (R_p J) Rot), so the two kernels agree to float
+round-off, not bit for bit.
 
 Per instance the lanes keep identical copies of the EP schedule (EP index, ramp step, step):
 every lane computes the same update from the same block-reduced values, so control flow stays

@@ -17,7 +17,10 @@ body, so registers hold only a phase's temporaries:
 
 The equations, their order and the schedule rules are block_step.py's; the barriers are the same
 (one per tile write, inside ``wp.tile_scatter_masked``), times ``SLOTS``. A barrier of a
-one-warp block is cheap, and a block uses about a quarter of the registers of the 64-lane one.
+one-warp block is cheap. Measured on an H200 (docs/performance.md): the compiler still uses
+~255 registers per lane, so a block takes half the registers of the 64-lane one and twice as
+many instances fit on an SM, but every phase now reads its inputs from shared memory; the
+net gain is ~5-10 %.
 """
 
 
