@@ -6,7 +6,8 @@ source serves both precisions: every module is a factory taking the scalar type,
 
 Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
 (Eq. 4-6), ``contacts`` (ground), ``free_body`` (the grasped cylinder, Newton-Euler),
-``object_contacts`` (hand-cylinder, cylinder-table), ``dynamics`` (ABA, Eq. 7), ``statics``
+``object_contacts`` (hand-cylinder, cylinder-table), ``box_contacts`` (body capsules against
+static boxes), ``dynamics`` (ABA, Eq. 7), ``statics``
 (rest lengths, gravity), ``gait`` (state-dependent walking EPs), ``step`` (EP schedule and
 ramp, Eq. 8, integrators, recorder),
 ``planning`` (Eq. 1-3).
@@ -18,6 +19,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .box_contacts import make_box_contacts
 from .contacts import make_contacts
 from .dynamics import make_dynamics
 from .free_body import make_free_body
@@ -46,7 +48,8 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     springs = make_springs(types, spatial, structs, kin)
     free_body = make_free_body(types, spatial)
     object_contacts = make_object_contacts(types, spatial, structs, kin, free_body)
-    contacts = make_contacts(types, spatial, structs, kin, object_contacts)
+    box_contacts = make_box_contacts(types, spatial, structs, kin, object_contacts)
+    contacts = make_contacts(types, spatial, structs, kin, object_contacts, box_contacts)
     dyn = make_dynamics(types, spatial, structs, kin, springs, contacts)
     statics = make_statics(types, spatial, structs, kin, springs)
     gait = make_gait(types, spatial, structs, kin, contacts)
@@ -56,6 +59,7 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
                            kinematics=kin, springs=springs, contacts=contacts, dynamics=dyn,
                            free_body=free_body, object_contacts=object_contacts,
+                           box_contacts=box_contacts,
                            statics=statics, gait=gait,
                            step=step, planning=planning)
 

@@ -1,5 +1,6 @@
 """Penalty contact of body-fixed spheres with the ground plane, with stiction (and, through
-``Contact.obj``, of the hand with the free cylinder: kernels/object_contacts.py).
+``Contact.obj``, of the hand with the free cylinder: kernels/object_contacts.py; through
+``Contact.boxes``, of the body's capsules with static boxes: kernels/box_contacts.py).
 
 Each contact sphere (centre ``c`` on its body, radius ``r``) against the plane ``n . x = d``:
 penetration ``delta = r - (n . c - d)``, rate ``ddelta = -n . v``, contact point ``p = c - r n``.
@@ -25,10 +26,11 @@ from types import SimpleNamespace
 import warp as wp
 
 
-def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
+def make_contacts(T: SimpleNamespace, sp, st, kin, objc, boxc):
     scalar, vec3 = T.scalar, T.vec3
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     ObjectContact = objc.ObjectContact
+    BoxContact = boxc.BoxContact
 
     @wp.struct
     class Contact:
@@ -46,6 +48,7 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
         normal_force: wp.array2d(dtype=scalar)  # [instance, sphere] last f_n, N
         sphere_scale: wp.array(dtype=scalar)  # [sphere] factor on k, k_t, b_t (light bodies)
         obj: ObjectContact  # the free cylinder and its contacts (kernels/object_contacts.py)
+        boxes: BoxContact  # static boxes against the body's capsules (kernels/box_contacts.py)
 
     @wp.func
     def sphere_force(m: ModelArrays, i: int, k: int, c: Contact, update: int, s: Scratch):
@@ -90,8 +93,8 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
 
     @wp.func
     def apply_contacts(m: ModelArrays, i: int, c: Contact, update: int, s: Scratch):
-        """Add every contact sphere's ground force and every hand shape's cylinder force to
-        s.f_ext (needs kinematics, velocities)."""
+        """Add every contact sphere's ground force, every hand shape's cylinder force and every
+        capsule's box forces to s.f_ext (needs kinematics, velocities)."""
         objc.apply_hand_object(m, i, c.obj, update, s)
         if c.enabled != 0:
             for k in range(m.n_contacts):
@@ -99,6 +102,7 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc):
                 if normal_force > scalar(0.0):
                     body = m.contact_body[k]
                     s.f_ext[i, body] = s.f_ext[i, body] + sp.force_at(point, force)
+        boxc.apply_boxes(m, i, c.boxes, update, s)
 
     return SimpleNamespace(Contact=Contact, sphere_force=sphere_force,
                            apply_contacts=apply_contacts)

@@ -92,6 +92,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
         object_force: wp.array3d(dtype=scalar)  # [instance, frame, hand shape] f_n on it, N
         hand_force: wp.array3d(dtype=scalar)  # [instance, frame, 3] the hand's total force on it
         table_force: wp.array2d(dtype=scalar)  # [instance, frame] table normal force, N
+        box_force: wp.array3d(dtype=scalar)  # [instance, frame, box] f_n of the capsules on it
 
     @wp.struct
     class Work:
@@ -272,6 +273,10 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
             for c in range(3):
                 r.hand_force[i, frame, c] = hand[c]
             r.table_force[i, frame] = obj.table_force[i]
+        boxes = p.contact.boxes
+        if boxes.enabled != 0:
+            for j in range(boxes.n_boxes[i]):
+                r.box_force[i, frame, j] = boxes.normal_force[i, j]
 
     @T.kernel("step")
     def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):

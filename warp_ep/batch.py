@@ -240,13 +240,16 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              progress: bool = False, launch_steps: int | None = None,
              ground: Ground | None = None, fall_body: str | None = None,
              fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
-             hand_contact=None) -> Trajectory:
+             hand_contact=None, boxes=None, box_contact=None) -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
     ``ground`` switches on contact of the model's contact spheres with a ground plane; an
     instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
     ``cylinder`` (a :class:`warp_ep.objects.Cylinder`) adds a free cylinder per instance that
     the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
-    and that stands on ``table`` (a plane like ``ground``; None: it falls freely)."""
+    and that stands on ``table`` (a plane like ``ground``; None: it falls freely).
+    ``boxes`` (:class:`warp_ep.boxes.SolidBox` es, shared or per instance, see
+    :func:`warp_ep.boxes.instance_boxes`) are static obstacles that every capsule of the model
+    touches (law: ``box_contact``, a :class:`warp_ep.boxes.BoxContactLaw`)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     if workers > 1 and device == "cpu" and len(batch) > 1:
@@ -255,13 +258,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
                                   precision=precision, max_speed=max_speed,
                                   settle_speed=settle_speed, ground=ground,
                                   fall_body=fall_body, fall_height=fall_height,
-                                  cylinder=cylinder, table=table, hand_contact=hand_contact)
+                                  cylinder=cylinder, table=table, hand_contact=hand_contact,
+                                  boxes=boxes, box_contact=box_contact)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
                          launch_steps=launch_steps, ground=ground, fall_body=fall_body,
                          fall_height=fall_height, cylinder=cylinder, table=table,
-                         hand_contact=hand_contact)
+                         hand_contact=hand_contact, boxes=boxes, box_contact=box_contact)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -285,7 +289,8 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
                   max_speed, settle_speed, progress, launch_steps, ground=None,
                   fall_body=None, fall_height=0.0, cylinder=None, table=None,
-                  hand_contact=None) -> Trajectory:
+                  hand_contact=None, boxes=None, box_contact=None) -> Trajectory:
+    from .boxes import BoxContactLaw, box_struct, check_start_clear, instance_boxes
     from .objects import object_structs
 
     wp, K = sim.warp(), sim.kernels(precision)
@@ -295,6 +300,9 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     steps = int(round(duration / dt))
     n_frames = steps // record_every + 1
     spring_mode = batch.spring_mode
+    box_law = box_contact or BoxContactLaw()
+    boxes = instance_boxes(boxes, N)
+    check_start_clear(model, batch.q_initial, boxes, box_law)
 
     # EP postures -> rest lengths; the initial rest lengths hold (or match) the start posture.
     ep_rest = rest_lengths(model, batch.ep_q.reshape(N * E, n),
@@ -318,8 +326,10 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
     body, obj = object_structs(precision, model, N, device, cylinder, table, hand_contact)
+    box_contact, n_boxes = box_struct(precision, model, N, device, boxes, box_law)
     p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj,
-                                   None if ground is None else ground.sphere_scale(model))
+                                   None if ground is None else ground.sphere_scale(model),
+                                   box_contact)
     gait = batch.gait_arrays()
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, arr(gait[name], wp.int32))
@@ -357,6 +367,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     r.object_force = sim.instance_zeros((N, n_frames, obj.n_shapes), T.scalar, device,
                                         fill=nan)
     r.table_force = sim.instance_zeros((N, n_frames), T.scalar, device, fill=nan)
+    r.box_force = sim.instance_zeros((N, n_frames, n_boxes), T.scalar, device, fill=nan)
 
     w = K.step.Work()
     for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
@@ -393,7 +404,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         object_pose=sim.to_numpy(r.object_pose),
         object_velocity=sim.to_numpy(r.object_velocity),
         object_force=sim.to_numpy(r.object_force), hand_force=sim.to_numpy(r.hand_force),
-        table_force=sim.to_numpy(r.table_force),
+        table_force=sim.to_numpy(r.table_force), box_force=sim.to_numpy(r.box_force),
         status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
@@ -413,6 +424,8 @@ def _simulate_chunk(args):
 
 def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
     """Split the batch over ``workers`` processes (CPU), then join the results in order."""
+    from .boxes import instance_boxes
+
     N = len(batch)
     workers = min(workers, N)
     bounds = np.linspace(0, N, workers + 1).astype(int)
@@ -422,6 +435,8 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
         args = dict(kwargs)
         if args.get("cylinder") is not None:  # per-instance cylinders go with their instances
             args["cylinder"] = args["cylinder"].select(part, N)
+        if args.get("boxes") is not None:  # and so do per-instance boxes
+            args["boxes"] = instance_boxes(args["boxes"], N)[part]
         parts.append((batch.select(part), args))
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:

@@ -16,6 +16,7 @@ import numpy as np
 from . import plan as planning
 from . import simulator as sim
 from .batch import Batch, simulate
+from .boxes import SolidBox, instance_boxes
 from .errors import InputError
 from .models import Model, get_model
 from .scores import score_reach
@@ -45,8 +46,15 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
               integrator: str = "euler", record_every: int = 5, rest_mode: str = "hold",
               spring_mode: str = "muscle", switch_tol: float = 0.05, device: str = "cpu",
               precision: str = "float32", workers: int = 1, skip_unreachable: bool = False,
-              progress: bool = False) -> ReachRun:
-    """Plan and simulate N reaches; per-instance K, B (N, S), T (N,) and targets (N, 2|3)."""
+              progress: bool = False, boxes=None, obstacle_contact: bool = False,
+              obstacle_friction: float = 0.8, box_contact=None) -> ReachRun:
+    """Plan and simulate N reaches; per-instance K, B (N, S), T (N,) and targets (N, 2|3).
+
+    ``obstacle`` is planned around (a via point); with ``obstacle_contact`` it is also solid in
+    the simulation (a :class:`warp_ep.boxes.SolidBox` of friction ``obstacle_friction``), so
+    the body cannot pass through it. ``boxes`` are further solid boxes (the forms of
+    :func:`warp_ep.boxes.instance_boxes`) that the planner does not know about; ``box_contact``
+    their contact law (:class:`warp_ep.boxes.BoxContactLaw`)."""
     sim.check_device(device)
     sim.check_precision(precision)
     if isinstance(model, str):
@@ -54,6 +62,13 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
     targets = DEFAULT_TARGETS if targets is None else targets
     world = planning.targets_to_world(model, targets)
     N = world.shape[0]
+    solid = instance_boxes(boxes, N)
+    if obstacle_contact:
+        if obstacle is None:
+            raise InputError("obstacle_contact", True, "needs an obstacle")
+        wall = SolidBox.from_obstacle(obstacle, obstacle_friction)
+        solid = [group + (wall,) for group in solid]
+    solid = solid if any(solid) else None
     # Validate the per-instance parameters before the (longer) planning step.
     Batch.build(model, np.broadcast_to(model.q_initial, (N, model.n_dof)), stiffness=stiffness,
                 damping=damping, ramp_steps=ramp_steps, q_initial=q_start,
@@ -73,7 +88,8 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
                         labels={"target": world, "reachable": schedule.reachable})
     traj = simulate(batch, duration=duration, dt=dt, integrator=integrator,
                     record_every=record_every, device=device, precision=precision,
-                    workers=workers, progress=progress)
+                    workers=workers, progress=progress, boxes=solid,
+                    box_contact=box_contact)
     axes = list(model.planar_axes) if model.planar_axes else [0, 1, 2]
     scores = score_reach(traj.t, traj.hand[:, :, axes].astype(float), world[:, axes])
     scores["status"] = traj.status
@@ -81,6 +97,9 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
     options = dict(duration=duration, dt=dt, integrator=integrator, record_every=record_every,
                    rest_mode=rest_mode, spring_mode=spring_mode, switch_tol=switch_tol,
                    device=device, precision=precision, workers=workers, clearance=clearance,
-                   obstacle=obstacle.as_dict() if obstacle else None)
+                   obstacle=obstacle.as_dict() if obstacle else None,
+                   obstacle_contact=bool(obstacle_contact),
+                   solid_boxes=None if solid is None else [[b.as_dict() for b in g]
+                                                           for g in solid])
     return ReachRun(model, batch, schedule, traj, scores, options)
 

@@ -219,11 +219,13 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
 
 
 def contact_params(precision: str, ground, rows: int, n_contacts: int, device: str,
-                   obj=None, sphere_scale=None):
+                   obj=None, sphere_scale=None, boxes=None):
     """The kernels' Contact struct from a :class:`warp_ep.batch.Ground` (None: no contact),
     with fresh stiction anchors for ``rows`` instances; ``obj`` the ObjectContact struct of
     the free cylinder (None: none, see :func:`warp_ep.objects.object_structs`);
-    ``sphere_scale`` (n_contacts,) the per-sphere factor on the contact constants (None: 1)."""
+    ``sphere_scale`` (n_contacts,) the per-sphere factor on the contact constants (None: 1);
+    ``boxes`` the BoxContact struct of the static boxes (None: none,
+    :func:`warp_ep.boxes.box_struct`)."""
     wp, K = warp(), kernels(precision)
     T = K.types
     c = K.contacts.Contact()
@@ -246,6 +248,11 @@ def contact_params(precision: str, ground, rows: int, n_contacts: int, device: s
 
         obj = object_structs(precision, None, rows, device, None, None, None)[1]
     c.obj = obj
+    if boxes is None:
+        from .boxes import box_struct
+
+        boxes = box_struct(precision, None, rows, device)[0]
+    c.boxes = boxes
     return c
 
 

@@ -21,6 +21,8 @@ key                    shape         meaning (SI units)
 ``object_force``       (N, F, H)     normal force of each hand capsule on the cylinder, N
 ``hand_force``         (N, F, 3)     the hand's total contact force on the cylinder (world), N
 ``table_force``        (N, F)        the table's total normal force on the cylinder, N
+``box_force``          (N, F, B)     total normal force of the body's capsules on each solid box,
+                                     N (NaN: no such box for that instance; B = 0: no boxes)
 ``dt``, ``record_every`` scalars     time step (s) and frames' step stride
 =====================  ============  ==========================================================
 """
@@ -37,7 +39,7 @@ from .errors import InputError
 
 STATUS_NAMES = ("running", "settled", "diverged", "fallen")
 OPTIONAL = ("object_pose", "object_velocity", "object_force", "hand_force",
-            "table_force")  # absent from older files
+            "table_force", "box_force")  # absent from older files
 
 
 @dataclass
@@ -64,6 +66,8 @@ class Trajectory:
     object_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     hand_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     table_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    # the solid boxes' normal forces (kernels/box_contacts.py; B = 0 in runs without boxes)
+    box_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -82,7 +86,12 @@ class Trajectory:
         merged = {}
         for f in fields(cls):
             value = getattr(first, f.name)
-            if isinstance(value, np.ndarray) and f.name != "t":
+            if f.name == "box_force":  # parts may have different numbers of boxes: NaN-pad
+                width = max(p.box_force.shape[-1] for p in parts)
+                merged[f.name] = np.concatenate(
+                    [np.pad(p.box_force, ((0, 0), (0, 0), (0, width - p.box_force.shape[-1])),
+                            constant_values=np.nan) for p in parts], axis=0)
+            elif isinstance(value, np.ndarray) and f.name != "t":
                 merged[f.name] = np.concatenate([getattr(p, f.name) for p in parts], axis=0)
             else:
                 merged[f.name] = value

@@ -1,0 +1,227 @@
+"""Static axis-aligned boxes the body cannot pass through (host side of kernels/box_contacts.py).
+
+:class:`SolidBox` is one box (centre, half extents, friction coefficient ``mu`` of every
+(capsule, box) pair), :class:`BoxContactLaw` the contact constants of the body's capsules
+against boxes, and :func:`box_struct` turns both into the kernels' ``BoxContact`` struct.
+
+Boxes are given per run or per instance (:func:`instance_boxes`): ``None`` (no boxes: the
+contact is switched off and costs nothing), one :class:`SolidBox` or a sequence of them (every
+instance has the same boxes), or a sequence of N entries, each ``None``, a box or a sequence of
+boxes (instance ``i`` has its own; instances may have different numbers of boxes).
+
+Contact constants (as for the hand against the cylinder, ``warp_ep.objects.HandContact``, and
+for the same reason: the 3-4 g distal phalanges cannot share the 2 kg upper arm's springs), per
+capsule from target frequencies and the mass ``m`` of the capsule's body (the box is static, so
+the pair's reduced mass is ``m`` itself): the normal spring's linearised stiffness at the
+reference penetration ``delta_ref`` is ``m omega_n^2``, i.e. Hunt-Crossley
+``k = m omega_n^2 / (1.5 sqrt(delta_ref))``, with ``c_d = 3 zeta_n / (omega_n delta_ref)``
+(``zeta_n`` of critical there); the stiction spring ``k_t = m omega_t^2``,
+``b_t = 2 zeta_t m omega_t``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .errors import InputError
+from .models import Model
+from .models.kinematics import body_transforms, point_world
+
+
+@dataclass(frozen=True)
+class SolidBox:
+    """An axis-aligned box in the world: centre (m), half extents (m, each > 0) and the
+    friction coefficient of the body's capsules on it."""
+
+    center: tuple
+    half_extents: tuple
+    friction: float = 0.8  # skin on wood or plastic: 0.5-1.0
+
+    def __post_init__(self):
+        center = np.asarray(self.center, dtype=float)
+        if center.shape != (3,) or not np.all(np.isfinite(center)):
+            raise InputError("box.center", self.center, "must be 3 finite numbers (m)")
+        half = np.asarray(self.half_extents, dtype=float)
+        if half.shape != (3,) or not np.all(np.isfinite(half)):
+            raise InputError("box.half_extents", self.half_extents,
+                             "must be 3 finite numbers (m)")
+        if np.any(half <= 0):
+            k = int(np.flatnonzero(half <= 0)[0])
+            raise InputError(f"box.half_extents[{k}]", float(half[k]), "must be > 0 m")
+        if not (np.isfinite(self.friction) and self.friction >= 0):
+            raise InputError("box.friction", self.friction, "must be finite and >= 0")
+
+    @classmethod
+    def from_obstacle(cls, obstacle, friction: float = 0.8) -> "SolidBox":
+        """The solid box of a planner obstacle (:class:`warp_ep.plan.Box`: centre, full size)."""
+        return cls(center=tuple(float(v) for v in obstacle.center),
+                   half_extents=tuple(0.5 * float(v) for v in obstacle.size), friction=friction)
+
+    @property
+    def lo(self) -> np.ndarray:
+        return np.asarray(self.center, float) - np.asarray(self.half_extents, float)
+
+    @property
+    def hi(self) -> np.ndarray:
+        return np.asarray(self.center, float) + np.asarray(self.half_extents, float)
+
+    def signed_distance(self, x) -> np.ndarray:
+        """sd(x) (..., 3) -> (...): distance from the surface, < 0 inside (kernels' formula)."""
+        q = np.abs(np.asarray(x, float) - np.asarray(self.center, float)) \
+            - np.asarray(self.half_extents, float)
+        return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+
+    def as_dict(self) -> dict:
+        return {"kind": "box", "center": [float(v) for v in self.center],
+                "size": [2.0 * float(v) for v in self.half_extents],
+                "friction": float(self.friction), "solid": True}
+
+
+@dataclass(frozen=True)
+class BoxContactLaw:
+    """Contact constants of the body's capsules against boxes (module docstring)."""
+
+    frequency_hz: float = 80.0  # omega_n / 2 pi at the reference penetration
+    reference_penetration: float = 2e-3  # m
+    damping_ratio: float = 0.5
+    tangential_frequency_hz: float = 60.0
+    tangential_damping_ratio: float = 0.7
+    #: the contact acts at the two ends of the part of a capsule's axis that penetrates at least
+    #: (1 - spread) of its deepest point (kernels/box_contacts.py); in (0, 1)
+    spread: float = 0.5
+    #: m: a capsule deeper than this in a box at the start posture is an input error
+    max_start_penetration: float = 5e-3
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (np.isfinite(value) and value >= 0):
+                raise InputError(f"box_contact.{f.name}", value, "must be finite and >= 0")
+        for name in ("frequency_hz", "reference_penetration", "spread"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"box_contact.{name}", getattr(self, name), "must be > 0")
+        if not self.spread < 1:
+            raise InputError("box_contact.spread", self.spread, "must be < 1")
+
+    @staticmethod
+    def shapes(model: Model) -> dict:
+        """The body's capsules: every body with geometry (capsule radius > 0)."""
+        bodies = np.flatnonzero(model.capsule_radius > 0).astype(np.int32)
+        return {"body": bodies, "from": model.capsule_from[bodies],
+                "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
+                "names": [model.body_names[b] for b in bodies]}
+
+    def laws(self, model: Model) -> dict:
+        """Per-capsule constants k, c_d, k_t, b_t (module docstring)."""
+        bodies = self.shapes(model)["body"]
+        m = np.maximum(model.body_mass[bodies], 1e-4)
+        w_n = 2 * np.pi * self.frequency_hz
+        w_t = 2 * np.pi * self.tangential_frequency_hz
+        d_ref = self.reference_penetration
+        return {"stiffness": m * w_n ** 2 / (1.5 * np.sqrt(d_ref)),
+                "damping": np.full(len(bodies), 3.0 * self.damping_ratio / (w_n * d_ref)),
+                "tangential_stiffness": m * w_t ** 2,
+                "tangential_damping": 2.0 * self.tangential_damping_ratio * m * w_t}
+
+
+def instance_boxes(boxes, n: int) -> list[tuple[SolidBox, ...]]:
+    """The boxes of each of ``n`` instances (see the module docstring for the forms)."""
+    if boxes is None:
+        return [()] * n
+    if isinstance(boxes, SolidBox):
+        return [(boxes,)] * n
+    entries = list(boxes)
+    per_instance = any(e is None or isinstance(e, (list, tuple)) for e in entries)
+    if not per_instance:
+        _check_boxes("boxes", entries)
+        return [tuple(entries)] * n
+    if len(entries) != n:
+        raise InputError("boxes", len(entries),
+                         f"per-instance boxes need one entry per instance ({n})")
+    out = []
+    for i, e in enumerate(entries):
+        group = () if e is None else (e,) if isinstance(e, SolidBox) else tuple(e)
+        _check_boxes(f"boxes[{i}]", group)
+        out.append(group)
+    return out
+
+
+def _check_boxes(field: str, group) -> None:
+    for j, box in enumerate(group):
+        if not isinstance(box, SolidBox):
+            raise InputError(f"{field}[{j}]", type(box).__name__,
+                             "must be a warp_ep.boxes.SolidBox")
+
+
+def check_start_clear(model: Model, q_initial: np.ndarray, per_instance: list,
+                      law: BoxContactLaw, samples: int = 65) -> None:
+    """Raise :class:`InputError` if a capsule starts deeper than ``max_start_penetration`` in a
+    box (its axis sampled at ``samples`` points): the penalty spring would launch the body."""
+    if not any(per_instance):
+        return
+    shapes = law.shapes(model)
+    rot, pos = body_transforms(model, np.asarray(q_initial, float))
+    t = np.linspace(0.0, 1.0, samples)[:, None]
+    for i, group in enumerate(per_instance):
+        for k, b in enumerate(shapes["body"]):
+            a = point_world(rot[i], pos[i], b, shapes["from"][k])
+            c = point_world(rot[i], pos[i], b, shapes["to"][k])
+            axis = a + t * (c - a)
+            for j, box in enumerate(group):
+                depth = shapes["radius"][k] - box.signed_distance(axis).min()
+                if depth > law.max_start_penetration:
+                    raise InputError(f"boxes[{i}][{j}]", box.as_dict(),
+                                     f"overlaps body {shapes['names'][k]!r} by "
+                                     f"{depth * 100:.1f} cm at the start posture of instance "
+                                     f"{i} (at most {law.max_start_penetration * 1000:g} mm)")
+
+
+def box_struct(precision: str, model: Model, n: int, device: str, boxes=None,
+               law: BoxContactLaw | None = None):
+    """The kernels' BoxContact struct for n instances (no boxes anywhere: disabled, with empty
+    arrays); ``boxes`` in any form of :func:`instance_boxes`."""
+    from . import simulator as sim
+
+    wp, K = sim.warp(), sim.kernels(precision)
+    T = K.types
+    per_instance = instance_boxes(boxes, n)
+    width = max((len(g) for g in per_instance), default=0)
+    c = K.box_contacts.BoxContact()
+    c.enabled = 1 if width > 0 else 0
+    law = law or BoxContactLaw()
+    shapes = law.shapes(model) if width > 0 else None
+    n_shapes = 0 if shapes is None else len(shapes["body"])
+    c.n_shapes = n_shapes
+    if shapes is None:
+        shapes = {"body": np.zeros(0), "from": np.zeros((0, 3)), "to": np.zeros((0, 3)),
+                  "radius": np.zeros(0)}
+        laws = {k: np.zeros(0) for k in ("stiffness", "damping", "tangential_stiffness",
+                                         "tangential_damping")}
+    else:
+        laws = law.laws(model)
+    c.shape_body = sim.to_device(shapes["body"], wp.int32, device)
+    c.shape_from = sim.to_device(shapes["from"], T.vec3, device)
+    c.shape_to = sim.to_device(shapes["to"], T.vec3, device)
+    c.shape_radius = sim.to_device(shapes["radius"], T.scalar, device)
+    for key, value in laws.items():
+        setattr(c, key, sim.to_device(value, T.scalar, device))
+    c.spread = T.scalar(law.spread)
+    rows = n if width > 0 else 0
+    center = np.zeros((rows, width, 3))
+    half = np.ones((rows, width, 3))
+    friction = np.zeros((rows, width))
+    for i, group in enumerate(per_instance if width > 0 else []):
+        for j, box in enumerate(group):
+            center[i, j], half[i, j], friction[i, j] = box.center, box.half_extents, box.friction
+    c.n_boxes = sim.to_device(np.array([len(g) for g in per_instance], np.int32)[:rows],
+                              wp.int32, device)
+    c.center = sim.instance_array(center, T.vec3, device)
+    c.half = sim.instance_array(half, T.vec3, device)
+    c.friction = sim.instance_array(friction, T.scalar, device)
+    # two contact points (the ends of the touching interval) per (capsule, box)
+    c.anchor = sim.instance_zeros((rows, 2 * n_shapes, width), T.vec3, device)
+    c.anchored = sim.instance_zeros((rows, 2 * n_shapes, width), wp.int32, device)
+    c.normal_force = sim.instance_zeros((rows, width), T.scalar, device)
+    return c, width
