@@ -307,3 +307,32 @@ def test_bad_boxes_are_input_errors_naming_field_and_value():
     # a box through the upper arm at the start posture
     with pytest.raises(InputError, match="overlaps body 'shoulder'"):
         simulate(batch, duration=0.01, boxes=[SolidBox((0.0, 0.0, -0.15), (0.1, 0.1, 0.05))])
+
+
+def test_reach_command_with_a_solid_obstacle(tmp_path):
+    """`warp-ep reach --obstacle ... --obstacle-contact`: the humanoid's via-point reach over
+    the table of test_cli, with the table solid; box_force is recorded and the hand never
+    enters the table."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "solid"
+    cmd = [sys.executable, "-m", "warp_ep.cli", "reach", "--model", "humanoid", "--targets",
+           "0.42,-0.2,0.95", "--obstacle", "0.42,-0.2,0.85,0.3,0.5,0.04", "--obstacle-contact",
+           "--dt", "0.0005", "--T", "1600", "--duration", "1.5", "--no-progress",
+           "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "solid obstacle" in proc.stdout
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["options"]["obstacle_contact"] is True
+    assert meta["options"]["solid_boxes"][0][0]["friction"] == 0.8
+    traj = np.load(out / "trajectory.npz")
+    assert traj["box_force"].shape == (1, traj["q"].shape[1], 1)
+    assert np.isfinite(traj["box_force"]).all()
+    table = SolidBox((0.42, -0.2, 0.85), (0.15, 0.25, 0.02))
+    assert table.signed_distance(traj["hand"][0]).min() > 0.0
+    bad = subprocess.run(cmd[:-1] + [str(tmp_path / "bad"), "--obstacle-friction", "-1"],
+                         capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 2 and "obstacle_friction=-1.0" in bad.stderr

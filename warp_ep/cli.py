@@ -14,7 +14,7 @@ from .errors import InputError, WarpEPError
 REACH_KEYS = {"model", "targets", "K", "B", "T", "duration", "dt", "integrator",
               "record_every", "precision", "device", "workers", "rest_mode", "spring_mode",
               "switch_tol", "obstacle", "clearance", "skip_unreachable", "seed",
-              "random_targets"}
+              "random_targets", "obstacle_contact", "obstacle_friction"}
 
 
 def _fail(err: Exception) -> None:
@@ -85,6 +85,12 @@ def main():
 @click.option("--obstacle", default=None,
               help="a box obstacle: 'cx,cz,sx,sz' (a desk in the task plane of a planar "
                    "model) or 'cx,cy,cz,sx,sy,sz' (3-D centre and size), m")
+@click.option("--obstacle-contact", is_flag=True, default=None,
+              help="make the obstacle solid in the simulation too: every body capsule "
+                   "(segments, palm, phalanges) is stopped at its surface (docs/contacts.md; "
+                   "use --dt 0.0005)")
+@click.option("--obstacle-friction", type=float, default=None,
+              help="friction coefficient of the body on the solid obstacle (default 0.8)")
 @click.option("--config", "config", default=None, help="TOML file with any of these options")
 @click.option("--seed", type=int, default=None)
 @click.option("--skip-unreachable", is_flag=True, default=None,
@@ -92,7 +98,8 @@ def main():
 @click.option("--out", default="outputs/reach", show_default=True, help="run folder to create")
 @click.option("--progress/--no-progress", default=True)
 def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, record_every,
-          precision, device, workers, obstacle, config, seed, skip_unreachable, out, progress):
+          precision, device, workers, obstacle, obstacle_contact, obstacle_friction, config, seed,
+          skip_unreachable, out, progress):
     """Plan and simulate a batch of reaches; write a run folder (run.json, trajectory.npz,
     reach.png). With no options: 8 reaches of the 3-DOF arm to an arc of targets."""
     from . import plan as planning
@@ -107,7 +114,8 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
                  "integrator": integrator, "record_every": record_every,
                  "precision": precision, "device": device, "workers": workers,
                  "obstacle": _floats(obstacle, "obstacle"), "seed": seed,
-                 "skip_unreachable": skip_unreachable, "random_targets": random_targets}
+                 "skip_unreachable": skip_unreachable, "random_targets": random_targets,
+                 "obstacle_contact": obstacle_contact, "obstacle_friction": obstacle_friction}
         cfg.update({k: v for k, v in given.items() if v is not None})
         check_out_dir(out)
         m = get_model(cfg.get("model", "arm3"))
@@ -135,7 +143,9 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
             device=cfg.get("device", "cpu"), workers=cfg.get("workers", 1),
             rest_mode=cfg.get("rest_mode", "hold"), spring_mode=cfg.get("spring_mode", "muscle"),
             switch_tol=cfg.get("switch_tol", 0.05),
-            skip_unreachable=bool(cfg.get("skip_unreachable", False)), progress=progress)
+            skip_unreachable=bool(cfg.get("skip_unreachable", False)), progress=progress,
+            obstacle_contact=bool(cfg.get("obstacle_contact", False)),
+            obstacle_friction=cfg.get("obstacle_friction", 0.8))
         folder = write_reach_run(run, out, command=" ".join(sys.argv), seed=cfg.get("seed"))
     except WarpEPError as err:
         _fail(err)
@@ -146,6 +156,11 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
                f"{np.nanmedian(s['final_error']) * 1000 if ok.any() else float('nan'):.2f} mm, "
                f"peak/mean speed {np.nanmedian(s['peak_mean_speed_ratio']):.2f}, "
                f"linearity {np.nanmedian(s['linearity_index']):.3f}")
+    box_force = run.trajectory.box_force
+    if box_force.size:
+        click.echo(f"solid obstacle: largest normal force {np.nanmax(box_force):.1f} N, "
+                   f"{int((np.nanmax(box_force, axis=(1, 2)) > 0).sum())} of {len(run.batch)} "
+                   "reaches touched it")
     click.echo(f"run folder: {folder}  (run.json, trajectory.npz, reach.png)")
 
 

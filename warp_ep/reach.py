@@ -66,6 +66,8 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
     if obstacle_contact:
         if obstacle is None:
             raise InputError("obstacle_contact", True, "needs an obstacle")
+        if not (np.isfinite(obstacle_friction) and obstacle_friction >= 0):
+            raise InputError("obstacle_friction", obstacle_friction, "must be finite and >= 0")
         wall = SolidBox.from_obstacle(obstacle, obstacle_friction)
         solid = [group + (wall,) for group in solid]
     solid = solid if any(solid) else None
