@@ -251,22 +251,52 @@ def test_arm_reach_into_a_box_stops_at_its_surface():
     assert solid.trajectory.status[0] != 2
 
 
-def test_humanoid_reach_into_a_table_stops_at_its_top():
-    """The humanoid's hand (capsules of the arm, palm and phalanges) reaching for a point 3 cm
-    inside a table top ends above the top, pressing on it."""
-    from warp_ep.reach import run_reach
+def capsule_depths(model, q, box):
+    """Deepest penetration (m, > 0 inside) of each capsule of ``model`` at posture q in box,
+    by sampling its axis."""
+    from warp_ep.models.kinematics import body_transforms, point_world
+
+    shapes = BoxContactLaw.shapes(model)
+    rot, pos = body_transforms(model, q)
+    t = np.linspace(0, 1, 201)[:, None]
+    depth = []
+    for k, b in enumerate(shapes["body"]):
+        a = point_world(rot, pos, b, shapes["from"][k])
+        c = point_world(rot, pos, b, shapes["to"][k])
+        depth.append(shapes["radius"][k] - box.signed_distance(a + t * (c - a)).min())
+    return dict(zip(shapes["names"], depth))
+
+
+def test_humanoid_hand_lowered_into_a_table_stops_on_its_top():
+    """The humanoid's hand goes over the table (the planner's via point), to 12 cm above the
+    target, then down to a target 2 cm inside the top. Without contact the index fingertip
+    (the hand point) ends there; with the table solid the fingers (capsules of 3-18 g) land on
+    the top and carry the arm's push, and the hand point stays above it."""
+    from warp_ep import plan
 
     model = get_model("humanoid")
     table = SolidBox(center=(0.42, -0.2, 0.85), half_extents=(0.15, 0.25, 0.02))
-    target = np.array([[0.42, -0.2, 0.84]])
-    kw = dict(stiffness=2 * model.spring_stiffness[None], duration=2.0, ramp_steps=1600,
-              dt=5e-4)
-    # the hand starts below the top: go over it first, then down onto it
-    run = run_reach(model, target, boxes=[table], **kw)
-    hand = run.trajectory.hand[0]
-    assert run.trajectory.status[0] != 2
-    assert table.signed_distance(hand[-1]) > 0.0
-    assert run.trajectory.box_force[0, -1, 0] > 0.5
+    obstacle = plan.Box(center=table.center, size=tuple(2 * h for h in table.half_extents))
+    over = plan.plan_reach(model, np.array([[0.42, -0.2, 0.97]]), obstacle=obstacle,
+                           clearance=0.12)
+    down = plan.minimum_energy_posture(model, np.array([[0.42, -0.2, 0.85]]))
+    assert over.n_eps[0] == 2 and over.reachable[0] and down.reachable[0]
+    batch = Batch.build(model, np.concatenate([over.ep_q, down.q[:, None]], axis=1),
+                        stiffness=2 * model.spring_stiffness, ramp_steps=1600, switch_tol=0.02)
+    run = dict(duration=4.0, dt=5e-4, record_every=20)
+    free = simulate(batch, **run)
+    assert free.ep_start_step[0, 2] > 0  # the last EP was set
+    assert table.signed_distance(free.hand[0, -1]) < -0.019  # 2 cm inside
+    solid = simulate(batch, boxes=[table], **run)
+    assert solid.ep_start_step[0, 2] > 0 and solid.status[0] == 1  # settled
+    assert table.signed_distance(solid.hand[0]).min() > 0.0
+    depth = capsule_depths(model, solid.q[0, -1], table)
+    touching = [name for name, d in depth.items() if d > 0]
+    fingers = ("thumb", "index", "middle", "ring", "little")
+    assert touching and all(any(f in name for f in fingers) for name in touching), touching
+    assert max(depth.values()) < 0.01  # the 3-9 g phalanges are soft: < 1 cm under the push
+    force = solid.box_force[0, :, 0]
+    assert force[-1] > 5.0 and np.ptp(force[-10:]) < 0.01 * force[-1]
 
 
 def test_an_instance_without_boxes_is_unchanged_by_a_neighbour_with_one():
