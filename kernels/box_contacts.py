@@ -56,25 +56,36 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
 
     @wp.struct
+    class Capsule:
+        """A body capsule and its contact law against boxes."""
+        body: wp.int32  # the body it sits on
+        start: vec3  # segment start, body frame
+        end: vec3  # segment end, body frame
+        radius: scalar  # m
+        stiffness: scalar  # k, N / m^1.5
+        damping: scalar  # c_d, s / m
+        tangential_stiffness: scalar  # k_t, N / m
+        tangential_damping: scalar  # b_t, N s / m
+
+    @wp.struct
+    class Box:
+        """A static axis-aligned box."""
+        center: vec3  # world, m
+        half: vec3  # half extents, m
+        friction: scalar  # mu of every (capsule, box) pair
+
+    @wp.struct
     class BoxContact:
-        """Body capsules against static boxes (enabled = 0: no boxes in this run)."""
+        """Body capsules against static boxes (enabled = 0: no boxes in this run). Few arrays,
+        arrays of structs: the struct travels by value down the force evaluation's calls, so
+        a run without boxes pays only for copying it."""
         enabled: int
-        n_shapes: int
-        shape_body: wp.array(dtype=wp.int32)  # [shape] body the capsule sits on
-        shape_from: wp.array(dtype=vec3)  # [shape] capsule segment start, body frame
-        shape_to: wp.array(dtype=vec3)  # [shape] capsule segment end, body frame
-        shape_radius: wp.array(dtype=scalar)  # [shape] m
-        stiffness: wp.array(dtype=scalar)  # [shape] k, N / m^1.5
-        damping: wp.array(dtype=scalar)  # [shape] c_d, s / m
-        tangential_stiffness: wp.array(dtype=scalar)  # [shape] k_t, N / m
-        tangential_damping: wp.array(dtype=scalar)  # [shape] b_t, N s / m
         spread: scalar  # the contact interval: penetration >= (1 - spread) of the largest
+        capsules: wp.array(dtype=Capsule)  # [capsule]
         n_boxes: wp.array(dtype=wp.int32)  # [instance] boxes of this instance
-        center: wp.array2d(dtype=vec3)  # [instance, box] world, m
-        half: wp.array2d(dtype=vec3)  # [instance, box] half extents, m
-        friction: wp.array2d(dtype=scalar)  # [instance, box] mu of every (capsule, box) pair
-        anchor: wp.array3d(dtype=vec3)  # [instance, 2 shape + end, box] stiction anchor, world
-        anchored: wp.array3d(dtype=wp.int32)  # 1 while the capsule touches the box
+        boxes: wp.array2d(dtype=Box)  # [instance, box]
+        anchor: wp.array3d(dtype=vec3)  # [instance, 2 capsule + end, box] stiction anchor, world
+        anchored: wp.array3d(dtype=wp.int32)  # 1 while that end touches the box
         normal_force: wp.array2d(dtype=scalar)  # [instance, box] sum of f_n at the last update
 
     @wp.func
@@ -189,24 +200,24 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
         return box_signed_distance(mid, center, half) < scalar(0.5) * wp.length(b - a) + radius
 
     @wp.func
-    def end_force(i: int, body: int, slot: int, j: int, x: vec3, radius: scalar,
-                  c: BoxContact, k: int, update: int, s: Scratch):
-        """(f_n, force on the body, world point) of one end of the contact interval, at axis
-        point x, carrying half of capsule k's law; ``slot`` = 2 k + end indexes its anchor."""
-        dist, normal, point = point_box(x, c.center[i, j], c.half[i, j])
-        delta = radius - dist
+    def end_force(i: int, cap: Capsule, slot: int, j: int, box: Box, x: vec3, c: BoxContact,
+                  update: int, s: Scratch):
+        """(f_n, force on the body, world point) of one end of the contact interval of capsule
+        ``cap`` with box j, at axis point x, carrying half of the capsule's law; ``slot`` =
+        2 capsule + end indexes its anchor."""
+        dist, normal, point = point_box(x, box.center, box.half)
+        delta = cap.radius - dist
         force = vec3()
         f_n = scalar(0.0)
         if delta > scalar(0.0):
-            v = sp.point_velocity(s.vel[i, body], point)  # the box is at rest
+            v = sp.point_velocity(s.vel[i, cap.body], point)  # the box is at rest
             if update != 0 and c.anchored[i, slot, j] == 0:
                 c.anchor[i, slot, j] = point
                 c.anchored[i, slot, j] = 1
             h = scalar(0.5)
             force, f_n, new_stretch = objc.contact_law(
-                delta, normal, v, point - c.anchor[i, slot, j], h * c.stiffness[k],
-                c.damping[k], c.friction[i, j], h * c.tangential_stiffness[k],
-                h * c.tangential_damping[k])
+                delta, normal, v, point - c.anchor[i, slot, j], h * cap.stiffness, cap.damping,
+                box.friction, h * cap.tangential_stiffness, h * cap.tangential_damping)
             if update != 0:
                 c.anchor[i, slot, j] = point - new_stretch
         elif update != 0:
@@ -217,35 +228,33 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
     def apply_boxes(m: ModelArrays, i: int, c: BoxContact, update: int, s: Scratch):
         """Add every capsule's box forces to s.f_ext (needs kinematics and body velocities);
         at ``update``, record each box's total normal force."""
-        if c.enabled != 0:
-            for j in range(c.n_boxes[i]):
-                total = scalar(0.0)
-                center = c.center[i, j]
-                half = c.half[i, j]
-                for k in range(c.n_shapes):
-                    body = c.shape_body[k]
-                    a = kin.world_point(i, body, c.shape_from[k], s)
-                    b = kin.world_point(i, body, c.shape_to[k], s)
-                    radius = c.shape_radius[k]
-                    if may_touch(a, b, radius, center, half):
-                        t_left, t_right, deepest = segment_box_interval(a, b, center, half,
-                                                                        radius, c.spread)
-                        for end in range(2):
-                            t = t_left
-                            if end == 1:
-                                t = t_right
-                            f_n, force, point = end_force(i, body, 2 * k + end, j,
-                                                          a + t * (b - a), radius, c, k,
-                                                          update, s)
-                            if f_n > scalar(0.0):
-                                s.f_ext[i, body] = s.f_ext[i, body] + sp.force_at(point, force)
-                                total = total + f_n
-                    elif update != 0:
-                        c.anchored[i, 2 * k, j] = 0
-                        c.anchored[i, 2 * k + 1, j] = 0
-                if update != 0:
-                    c.normal_force[i, j] = total
+        for j in range(c.n_boxes[i]):
+            box = c.boxes[i, j]
+            total = scalar(0.0)
+            for k in range(c.capsules.shape[0]):
+                cap = c.capsules[k]
+                a = kin.world_point(i, cap.body, cap.start, s)
+                b = kin.world_point(i, cap.body, cap.end, s)
+                if may_touch(a, b, cap.radius, box.center, box.half):
+                    t_left, t_right, deepest = segment_box_interval(a, b, box.center, box.half,
+                                                                    cap.radius, c.spread)
+                    for end in range(2):
+                        t = t_left
+                        if end == 1:
+                            t = t_right
+                        f_n, force, point = end_force(i, cap, 2 * k + end, j, box,
+                                                      a + t * (b - a), c, update, s)
+                        if f_n > scalar(0.0):
+                            s.f_ext[i, cap.body] = s.f_ext[i, cap.body] + sp.force_at(point,
+                                                                                      force)
+                            total = total + f_n
+                elif update != 0:
+                    c.anchored[i, 2 * k, j] = 0
+                    c.anchored[i, 2 * k + 1, j] = 0
+            if update != 0:
+                c.normal_force[i, j] = total
 
-    return SimpleNamespace(BoxContact=BoxContact, box_signed_distance=box_signed_distance,
+    return SimpleNamespace(BoxContact=BoxContact, Capsule=Capsule, Box=Box,
+                           box_signed_distance=box_signed_distance,
                            point_box=point_box, segment_box_interval=segment_box_interval,
                            may_touch=may_touch, end_force=end_force, apply_boxes=apply_boxes)

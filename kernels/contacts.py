@@ -102,7 +102,8 @@ def make_contacts(T: SimpleNamespace, sp, st, kin, objc, boxc):
                 if normal_force > scalar(0.0):
                     body = m.contact_body[k]
                     s.f_ext[i, body] = s.f_ext[i, body] + sp.force_at(point, force)
-        boxc.apply_boxes(m, i, c.boxes, update, s)
+        if c.boxes.enabled != 0:  # tested here, so that the struct is copied only when used
+            boxc.apply_boxes(m, i, c.boxes, update, s)
 
     return SimpleNamespace(Contact=Contact, sphere_force=sphere_force,
                            apply_contacts=apply_contacts)

@@ -273,10 +273,9 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
             for c in range(3):
                 r.hand_force[i, frame, c] = hand[c]
             r.table_force[i, frame] = obj.table_force[i]
-        boxes = p.contact.boxes
-        if boxes.enabled != 0:
-            for j in range(boxes.n_boxes[i]):
-                r.box_force[i, frame, j] = boxes.normal_force[i, j]
+        if p.contact.boxes.enabled != 0:
+            for j in range(p.contact.boxes.n_boxes[i]):
+                r.box_force[i, frame, j] = p.contact.boxes.normal_force[i, j]
 
     @T.kernel("step")
     def record_initial(m: ModelArrays, p: Params, x: State, r: Recorder, s: Scratch):

@@ -188,40 +188,33 @@ def box_struct(precision: str, model: Model, n: int, device: str, boxes=None,
     T = K.types
     per_instance = instance_boxes(boxes, n)
     width = max((len(g) for g in per_instance), default=0)
-    c = K.box_contacts.BoxContact()
+    bc = K.box_contacts
+    c = bc.BoxContact()
     c.enabled = 1 if width > 0 else 0
     law = law or BoxContactLaw()
-    shapes = law.shapes(model) if width > 0 else None
-    n_shapes = 0 if shapes is None else len(shapes["body"])
-    c.n_shapes = n_shapes
-    if shapes is None:
-        shapes = {"body": np.zeros(0), "from": np.zeros((0, 3)), "to": np.zeros((0, 3)),
-                  "radius": np.zeros(0)}
-        laws = {k: np.zeros(0) for k in ("stiffness", "damping", "tangential_stiffness",
-                                         "tangential_damping")}
-    else:
-        laws = law.laws(model)
-    c.shape_body = sim.to_device(shapes["body"], wp.int32, device)
-    c.shape_from = sim.to_device(shapes["from"], T.vec3, device)
-    c.shape_to = sim.to_device(shapes["to"], T.vec3, device)
-    c.shape_radius = sim.to_device(shapes["radius"], T.scalar, device)
-    for key, value in laws.items():
-        setattr(c, key, sim.to_device(value, T.scalar, device))
     c.spread = T.scalar(law.spread)
     rows = n if width > 0 else 0
-    center = np.zeros((rows, width, 3))
-    half = np.ones((rows, width, 3))
-    friction = np.zeros((rows, width))
+    capsules = np.zeros(0, dtype=bc.Capsule.numpy_dtype())
+    if width > 0:
+        shapes = law.shapes(model)
+        capsules = np.zeros(len(shapes["body"]), dtype=bc.Capsule.numpy_dtype())
+        capsules["body"] = shapes["body"]
+        capsules["start"], capsules["end"] = shapes["from"], shapes["to"]
+        capsules["radius"] = shapes["radius"]
+        for key, value in law.laws(model).items():
+            capsules[key] = value
+    c.capsules = wp.array(capsules, dtype=bc.Capsule, device=device)
+    boxes_np = np.zeros((rows, width), dtype=bc.Box.numpy_dtype())
+    boxes_np["half"] = 1.0  # unused slots (instances with fewer boxes)
     for i, group in enumerate(per_instance if width > 0 else []):
         for j, box in enumerate(group):
-            center[i, j], half[i, j], friction[i, j] = box.center, box.half_extents, box.friction
+            boxes_np[i, j] = (box.center, box.half_extents, box.friction)
     c.n_boxes = sim.to_device(np.array([len(g) for g in per_instance], np.int32)[:rows],
                               wp.int32, device)
-    c.center = sim.instance_array(center, T.vec3, device)
-    c.half = sim.instance_array(half, T.vec3, device)
-    c.friction = sim.instance_array(friction, T.scalar, device)
+    c.boxes = sim.instance_array(boxes_np, bc.Box, device)
     # two contact points (the ends of the touching interval) per (capsule, box)
-    c.anchor = sim.instance_zeros((rows, 2 * n_shapes, width), T.vec3, device)
-    c.anchored = sim.instance_zeros((rows, 2 * n_shapes, width), wp.int32, device)
+    n_slots = 2 * len(capsules)
+    c.anchor = sim.instance_zeros((rows, n_slots, width), T.vec3, device)
+    c.anchored = sim.instance_zeros((rows, n_slots, width), wp.int32, device)
     c.normal_force = sim.instance_zeros((rows, width), T.scalar, device)
     return c, width
