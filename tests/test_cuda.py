@@ -123,3 +123,31 @@ def test_cuda_walking_rule_and_grasp_match_cpu_float64():
     assert np.array_equal(cpu.trajectory.status, gpu.trajectory.status)
     np.testing.assert_allclose(gpu.trajectory.object_pose[:, -1, :3],
                                cpu.trajectory.object_pose[:, -1, :3], atol=5e-3)
+
+
+def test_cuda_box_contacts_match_cpu():
+    """Body capsules against boxes on the GPU (body-major layout, arrays of structs): reaches
+    pressing on a desk, per-instance boxes (every third instance has none), against the CPU."""
+    from warp_ep import plan
+    from warp_ep.batch import Batch, simulate
+    from warp_ep.boxes import SolidBox
+    from warp_ep.models import get_model
+
+    model = get_model("arm3")
+    rng = np.random.default_rng(2)
+    n = 96
+    targets = np.c_[rng.uniform(0.42, 0.5, n), rng.uniform(-0.3, -0.2, n)]
+    eps = plan.minimum_energy_posture(model, plan.targets_to_world(model, targets))
+    batch = Batch.build(model, eps.q, ramp_steps=600)
+    desk = SolidBox((0.55, 0.0, -0.25), (0.15, 0.5, 0.1))
+    boxes = [None if i % 3 == 0 else [desk] for i in range(n)]
+    run = dict(duration=1.0, dt=5e-4, record_every=100, boxes=boxes)
+    cpu = simulate(batch, device="cpu", **run)
+    gpu = simulate(batch, device="cuda", **run)
+    assert not (gpu.status == 2).any()
+    with_box = np.array([b is not None for b in boxes])
+    assert (cpu.box_force[with_box, -1, 0] > 1.0).all()
+    np.testing.assert_allclose(gpu.box_force[with_box, -1, 0], cpu.box_force[with_box, -1, 0],
+                               rtol=1e-3)
+    assert np.isnan(gpu.box_force[~with_box]).all()
+    np.testing.assert_allclose(gpu.hand[:, -1], cpu.hand[:, -1], atol=1e-4)
