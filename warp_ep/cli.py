@@ -133,6 +133,10 @@ def reach(model, targets, random_targets, K, B, T, duration, dt, integrator, rec
             else:
                 raise click.BadParameter(f"obstacle={cfg['obstacle']!r}: expected cx,cz,sx,sz "
                                          "or cx,cy,cz,sx,sy,sz")
+        if cfg.get("obstacle_contact") and cfg.get("dt", 1e-3) > 5e-4:
+            click.echo("note: with --obstacle-contact use --dt 0.0005 or less (and a T twice as "
+                       "long): at 1 ms an arm pressed on the obstacle chatters "
+                       "(docs/contacts.md)", err=True)
         run = run_reach(
             m, None if targets_arr is None else np.asarray(targets_arr, dtype=float),
             stiffness=cfg.get("K"), damping=cfg.get("B"), ramp_steps=cfg.get("T", 600),
