@@ -227,7 +227,7 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
     @wp.func
     def apply_boxes(m: ModelArrays, i: int, c: BoxContact, update: int, s: Scratch):
         """Add every capsule's box forces to s.f_ext (needs kinematics and body velocities);
-        at ``update``, record each box's total normal force."""
+        at ``update``, record each box's total normal force. Called only when c.enabled."""
         for j in range(c.n_boxes[i]):
             box = c.boxes[i, j]
             total = scalar(0.0)
@@ -235,9 +235,13 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
                 cap = c.capsules[k]
                 a = kin.world_point(i, cap.body, cap.start, s)
                 b = kin.world_point(i, cap.body, cap.end, s)
+                deepest = scalar(-1.0)
+                t_left = scalar(0.0)
+                t_right = scalar(0.0)
                 if may_touch(a, b, cap.radius, box.center, box.half):
                     t_left, t_right, deepest = segment_box_interval(a, b, box.center, box.half,
                                                                     cap.radius, c.spread)
+                if deepest > scalar(0.0):
                     for end in range(2):
                         t = t_left
                         if end == 1:
