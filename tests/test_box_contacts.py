@@ -366,3 +366,24 @@ def test_reach_command_with_a_solid_obstacle(tmp_path):
     bad = subprocess.run(cmd[:-1] + [str(tmp_path / "bad"), "--obstacle-friction", "-1"],
                          capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "obstacle_friction=-1.0" in bad.stderr
+
+
+def test_via_reach_sweep_task_with_a_solid_desk(tmp_path):
+    """Sweep task via-reach, desk_contact 0 / 1: the target 2 cm over the desk top, less than the
+    hand capsule's radius (2.5 cm): with the desk solid the hand rests on it (desk_force > 0)
+    and stops higher than without."""
+    from warp_ep.sweep import open_sweep, parse_spec, run_sweep
+
+    spec = parse_spec({"task": "via-reach",
+                       "fixed": {"duration": 2.0, "dt": 5e-4, "target": [0.58, -0.21]},
+                       "axes": {"desk_contact": {"values": [0, 1]}}, "run": {"shard_size": 2}})
+    ds = open_sweep(run_sweep(spec, tmp_path / "via.zarr", workers=1, progress=False))
+    contact = ds.desk_contact.values
+    force = ds.desk_force.values
+    assert np.isnan(force[contact == 0]).all()
+    assert (force[contact == 1] > 1.0).all()
+    error = ds.final_error.values
+    assert error[contact == 0][0] < 0.01  # reaches the target through the desk's top layer
+    assert error[contact == 1][0] > 0.003  # held on the desk
+    top = -0.25 + 0.02  # the default desk: centre z -0.25, 4 cm thick
+    assert ds.hand_path.values[contact == 1][0, -1, 1] > top  # the hand ends above its top

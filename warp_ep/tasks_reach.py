@@ -70,6 +70,12 @@ def _reach_params(via: bool) -> dict[str, ParamSpec]:
                                         doc="via-point distance from the desk, m")
         params["switch_tol"] = ParamSpec("switch_tol", "float", 0.03, 1e-4, 1.0,
                                          doc="||q - q_via|| that sets the final EP, rad")
+        params["desk_contact"] = ParamSpec(
+            "desk_contact", "int", 0, 0, 1,
+            doc="1: the desk is solid in the simulation too (the arm's capsules stop at it, "
+                "docs/contacts.md; use dt = 5e-4)")
+        params["desk_friction"] = ParamSpec("desk_friction", "float", 0.8, 0.0, 5.0,
+                                            doc="friction coefficient of the arm on a solid desk")
     return params
 
 
@@ -83,6 +89,7 @@ def _groups(params: dict, keys: tuple[str, ...]):
 
 def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: bool = False):
     from .batch import Batch, simulate
+    from .boxes import SolidBox
     from .models import get_model
     from .plan import Box, plan_reach, targets_to_world
     from .scores import reach_composite, score_reach
@@ -92,6 +99,8 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
     out["hand_path"] = np.full((N, PATH_SAMPLES, 2), np.nan, dtype=np.float32)
     out["q_path"] = np.full((N, PATH_SAMPLES, 3), np.nan, dtype=np.float32)
     out["status"] = np.zeros(N, dtype=np.int8)
+    if via:
+        out["desk_force"] = np.full(N, np.nan)
     for idx in _groups(params, ("model", "integrator", "rest_mode", "duration", "dt")):
         model = get_model(str(params["model"][idx[0]]))
         dt = float(params["dt"][idx[0]])
@@ -129,9 +138,14 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
                             ramp_steps=np.repeat(ramp[:, None], 2, axis=1),
                             rest_mode=str(params["rest_mode"][idx[0]]),
                             switch_tol=params["switch_tol"][idx] if via else 0.05)
+        solid = None
+        if via:  # the desks the arm cannot pass through (a desk spans 1 m in y, as planned)
+            solid = [[SolidBox.from_obstacle(box, float(params["desk_friction"][i]))]
+                     if params["desk_contact"][i] != 0 else None for i, box, _ in obstacles]
         traj = simulate(batch, duration=float(params["duration"][idx[0]]), dt=dt,
                         integrator=str(params["integrator"][idx[0]]),
-                        record_every=max(1, int(round(5e-3 / dt))), device=device)
+                        record_every=max(1, int(round(5e-3 / dt))), device=device,
+                        boxes=solid if solid and any(solid) else None)
         axes = list(model.planar_axes)
         scores = score_reach(traj.t, traj.hand[:, :, axes].astype(float), world[:, axes])
         scores["composite"] = reach_composite(scores)
@@ -144,6 +158,10 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
         out["reachable"][idx] = reachable.astype(float)
         out["plan_residual"][idx] = residual
         out["status"][idx] = traj.status
+        if via and traj.box_force.size:
+            touched = np.isfinite(traj.box_force[:, :, 0]).any(axis=1)  # instances with a desk
+            peak = np.nanmax(np.where(touched[:, None], traj.box_force[:, :, 0], 0.0), axis=1)
+            out["desk_force"][idx] = np.where(touched, peak, np.nan)
     return out
 
 
@@ -162,7 +180,9 @@ REACH = register_task(Task(
     name="reach", params=_reach_params(False), outputs=_OUTPUTS, run=run_reach_task,
     bytes_per_instance=64 * 1024, output_shapes=_SHAPES, dtypes=_DTYPES,
     doc="3-DOF arm reach: minimum-energy EP, spring ramp, reach scores"))
+_VIA_OUTPUTS = {**_OUTPUTS, "desk_force": "largest normal force of the arm on the desk, N "
+                                           "(NaN: the desk is not solid, desk_contact = 0)"}
 VIA_REACH = register_task(Task(
-    name="via-reach", params=_reach_params(True), outputs=_OUTPUTS, run=run_via_reach_task,
+    name="via-reach", params=_reach_params(True), outputs=_VIA_OUTPUTS, run=run_via_reach_task,
     bytes_per_instance=64 * 1024, output_shapes=_SHAPES, dtypes=_DTYPES,
     doc="3-DOF arm reach over a desk with a via-point EP, reach scores"))
