@@ -186,16 +186,17 @@ def free_run(model, q0, qd0=None, duration=2.0, boxes=(BOX,), **kw):
                     boxes=list(boxes), **kw)
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
 @pytest.mark.parametrize("tilt", [0.0, 0.3])
-def test_dropped_capsule_rests_on_the_box_top_and_the_box_carries_mg(tilt):
+def test_dropped_capsule_rests_on_the_box_top_and_the_box_carries_mg(tilt, integrator):
     model = planar_capsule()
     r = CAPSULE["radius"]
-    traj = free_run(model, [0.05, TOP + r + 0.05, tilt], duration=3.0)
+    traj = free_run(model, [0.05, TOP + r + 0.05, tilt], duration=3.0, integrator=integrator)
     x, z, pitch = traj.q[0, -1]
     law = BoxContactLaw().laws(model)
     # Hertz: k delta^1.5 = m g (k of the capsule's body, 1 kg)
     expected = (CAPSULE["mass"] * G / law["stiffness"][0]) ** (2 / 3)
-    penetration = TOP + r - z - 0 * pitch
+    penetration = TOP + r - z
     assert z < TOP + r  # it landed
     assert abs(pitch) < 2e-3, pitch  # and lies flat
     assert penetration < 1e-3  # the stated tolerance: 1 mm
