@@ -79,6 +79,16 @@ class SolidBox:
                 "friction": float(self.friction), "solid": True}
 
 
+def model_capsules(model: Model) -> dict:
+    """Every body with geometry (capsule radius > 0) as a capsule: its body, the segment's ends
+    in the body frame, radius and body name (what the renderer draws, and what touches boxes
+    and the grasped cylinder)."""
+    bodies = np.flatnonzero(model.capsule_radius > 0).astype(np.int32)
+    return {"body": bodies, "from": model.capsule_from[bodies],
+            "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
+            "names": [model.body_names[b] for b in bodies]}
+
+
 @dataclass(frozen=True)
 class BoxContactLaw:
     """Contact constants of the body's capsules against boxes (module docstring)."""
@@ -107,11 +117,8 @@ class BoxContactLaw:
 
     @staticmethod
     def shapes(model: Model) -> dict:
-        """The body's capsules: every body with geometry (capsule radius > 0)."""
-        bodies = np.flatnonzero(model.capsule_radius > 0).astype(np.int32)
-        return {"body": bodies, "from": model.capsule_from[bodies],
-                "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
-                "names": [model.body_names[b] for b in bodies]}
+        """The body's capsules (:func:`model_capsules`)."""
+        return model_capsules(model)
 
     def laws(self, model: Model) -> dict:
         """Per-capsule constants k, c_d, k_t, b_t (module docstring)."""

@@ -25,6 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .batch import Ground
+from .boxes import model_capsules
 from .errors import InputError
 from .models import Model
 
@@ -112,10 +113,7 @@ class HandContact:
 
     def shapes(self, model: Model) -> dict:
         """The hand's capsules: every body with geometry (capsule radius > 0)."""
-        bodies = np.flatnonzero(model.capsule_radius > 0).astype(np.int32)
-        return {"body": bodies, "from": model.capsule_from[bodies],
-                "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
-                "names": [model.body_names[b] for b in bodies]}
+        return model_capsules(model)
 
     def laws(self, model: Model) -> dict:
         """Per-capsule contact constants (against an object of ``object_mass``)."""
