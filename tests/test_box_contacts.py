@@ -388,3 +388,30 @@ def test_via_reach_sweep_task_with_a_solid_desk(tmp_path):
     assert error[contact == 1][0] > 0.003  # held on the desk
     top = -0.25 + 0.02  # the default desk: centre z -0.25, 4 cm thick
     assert ds.hand_path.values[contact == 1][0, -1, 1] > top  # the hand ends above its top
+
+
+@pytest.mark.parametrize("dt", [5e-4, 1e-3])
+def test_fingers_flexed_fast_into_a_box_stop_on_it(dt):
+    """The hand alone (model `hand`, 3-18 g phalanges): every finger's EP flexed 1.2 rad,
+    reached in 10 ms, with a box under the fingers. Without it the fingers sweep through the
+    box and curl past it; with it they strike it (joint speeds of a few hundred rad/s) and stop on it,
+    stable at 1 ms as at 0.5 ms, < 1 cm deep at the strike, < 3 mm at rest, pressing steadily."""
+    model = get_model("hand")
+    ep = np.clip(model.q_initial + 1.2, model.joint_lower, model.joint_upper)
+    ep[:3] = 0.0  # wrist and thumb stay
+    box = SolidBox((0.17, -0.008, -0.06), (0.06, 0.042, 0.03))  # top at z = -0.03
+    batch = Batch.build(model, ep[None], ramp_steps=max(1, int(round(0.01 / dt))))
+    run = dict(duration=1.0, dt=dt, record_every=10)
+    free = simulate(batch, **run)
+    swept = max(capsule_depths(model, q, box)["middle_dip"] for q in free.q[0])
+    assert swept > 0.02  # the fingertips pass through where the box is
+    solid = simulate(batch, boxes=[box], **run)
+    assert solid.status[0] == 1  # settled
+    deepest = max(max(capsule_depths(model, q, box).values()) for q in solid.q[0, 1:])
+    assert deepest < 0.01, deepest  # at the strike
+    final = capsule_depths(model, solid.q[0, -1], box)
+    assert max(final.values()) < 3e-3  # at rest
+    for finger in ("index", "middle", "ring", "little"):
+        assert max(final[f"{finger}_{j}"] for j in ("mcp", "pip", "dip")) > 0  # each rests on it
+    force = solid.box_force[0, :, 0]
+    assert force[-1] > 1.0 and np.ptp(force[-20:]) < 1e-3
