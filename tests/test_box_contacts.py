@@ -394,8 +394,9 @@ def test_via_reach_sweep_task_with_a_solid_desk(tmp_path):
 def test_fingers_flexed_fast_into_a_box_stop_on_it(dt):
     """The hand alone (model `hand`, 3-18 g phalanges): every finger's EP flexed 1.2 rad,
     reached in 10 ms, with a box under the fingers. Without it the fingers sweep through the
-    box and curl past it; with it they strike it (joint speeds of a few hundred rad/s) and stop on it,
-    stable at 1 ms as at 0.5 ms, < 1 cm deep at the strike, < 3 mm at rest, pressing steadily."""
+    box and curl past it; with it they strike it (joint speeds of a few hundred rad/s) and stop
+    on it, stable at 1 ms as at 0.5 ms, < 1 cm deep at the strike, < 3 mm at rest, pressing
+    steadily."""
     model = get_model("hand")
     ep = np.clip(model.q_initial + 1.2, model.joint_lower, model.joint_upper)
     ep[:3] = 0.0  # wrist and thumb stay
