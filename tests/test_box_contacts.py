@@ -338,6 +338,13 @@ def test_bad_boxes_are_input_errors_naming_field_and_value():
     # a box through the upper arm at the start posture
     with pytest.raises(InputError, match="overlaps body 'shoulder'"):
         simulate(batch, duration=0.01, boxes=[SolidBox((0.0, 0.0, -0.15), (0.1, 0.1, 0.05))])
+    # per instance: the second instance's second box is the one that overlaps
+    pair = Batch.build(model, np.repeat(model.q_initial[None], 2, axis=0), stiffness=1e4,
+                       damping=470)
+    clear = SolidBox((1.0, 0.0, 0.0), (0.1, 0.1, 0.1))
+    through_hand = SolidBox((0.3, 0.0, -0.69), (0.02, 0.02, 0.02))
+    with pytest.raises(InputError, match=r"boxes\[1\]\[1\].*'wrist'.*instance 1"):
+        simulate(pair, duration=0.01, boxes=[[clear], [clear, through_hand]])
 
 
 def test_reach_command_with_a_solid_obstacle(tmp_path):

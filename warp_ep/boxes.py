@@ -69,9 +69,8 @@ class SolidBox:
 
     def signed_distance(self, x) -> np.ndarray:
         """sd(x) (..., 3) -> (...): distance from the surface, < 0 inside (kernels' formula)."""
-        q = np.abs(np.asarray(x, float) - np.asarray(self.center, float)) \
-            - np.asarray(self.half_extents, float)
-        return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+        return _signed_distance(np.asarray(x, float), np.asarray(self.center, float),
+                                np.asarray(self.half_extents, float))
 
     def as_dict(self) -> dict:
         return {"kind": "box", "center": [float(v) for v in self.center],
@@ -162,27 +161,60 @@ def _check_boxes(field: str, group) -> None:
                              "must be a warp_ep.boxes.SolidBox")
 
 
+def box_arrays(per_instance: list) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per-instance boxes as padded arrays: centre and half extents (N, W, 3), friction (N, W),
+    and which slots hold a box (N, W); W = the most boxes of any instance."""
+    n, width = len(per_instance), max((len(g) for g in per_instance), default=0)
+    center, half = np.zeros((n, width, 3)), np.ones((n, width, 3))
+    friction, used = np.zeros((n, width)), np.zeros((n, width), dtype=bool)
+    for i, group in enumerate(per_instance):
+        for j, box in enumerate(group):
+            center[i, j], half[i, j], friction[i, j] = box.center, box.half_extents, box.friction
+            used[i, j] = True
+    return center, half, friction, used
+
+
 def check_start_clear(model: Model, q_initial: np.ndarray, per_instance: list,
-                      law: BoxContactLaw, samples: int = 65) -> None:
+                      law: BoxContactLaw, samples: int = 129, chunk: int = 1024) -> None:
     """Raise :class:`InputError` if a capsule starts deeper than ``max_start_penetration`` in a
-    box (its axis sampled at ``samples`` points): the penalty spring would launch the body."""
+    box (its axis sampled at ``samples`` points, so a depth is found to within half a sample
+    step: 1.7 mm on a 0.43 m thigh): the penalty spring would launch the body. Vectorised over
+    the batch (``chunk`` instances at a time)."""
     if not any(per_instance):
         return
     shapes = law.shapes(model)
-    rot, pos = body_transforms(model, np.asarray(q_initial, float))
+    center, half, _, used = box_arrays(per_instance)
+    q_initial = np.asarray(q_initial, float)
     t = np.linspace(0.0, 1.0, samples)[:, None]
-    for i, group in enumerate(per_instance):
+    for lo in range(0, len(per_instance), chunk):
+        rows = slice(lo, lo + chunk)
+        rot, pos = body_transforms(model, q_initial[rows])
+        c_rows, h_rows, u_rows = center[rows], half[rows], used[rows]
         for k, b in enumerate(shapes["body"]):
-            a = point_world(rot[i], pos[i], b, shapes["from"][k])
-            c = point_world(rot[i], pos[i], b, shapes["to"][k])
-            axis = a + t * (c - a)
-            for j, box in enumerate(group):
-                depth = shapes["radius"][k] - box.signed_distance(axis).min()
-                if depth > law.max_start_penetration:
-                    raise InputError(f"boxes[{i}][{j}]", box.as_dict(),
-                                     f"overlaps body {shapes['names'][k]!r} by "
-                                     f"{depth * 100:.1f} cm at the start posture of instance "
-                                     f"{i} (at most {law.max_start_penetration * 1000:g} mm)")
+            a = point_world(rot, pos, b, shapes["from"][k])  # (n, 3)
+            c = point_world(rot, pos, b, shapes["to"][k])
+            # only (instance, box) pairs the capsule's bounding sphere reaches are sampled
+            reach = 0.5 * np.linalg.norm(c - a, axis=-1)[:, None] + shapes["radius"][k]
+            near = u_rows & (_signed_distance(0.5 * (a + c)[:, None], c_rows, h_rows) < reach)
+            if not near.any():
+                continue
+            i, j = np.nonzero(near)
+            axis = a[i, None] + t * (c - a)[i, None]  # (pairs, T, 3)
+            sd = _signed_distance(axis, c_rows[i, j][:, None], h_rows[i, j][:, None])
+            depth = shapes["radius"][k] - sd.min(axis=-1)
+            bad = np.flatnonzero(depth > law.max_start_penetration)
+            if bad.size:
+                i, j, d = lo + i[bad[0]], j[bad[0]], depth[bad[0]]
+                raise InputError(f"boxes[{i}][{j}]", per_instance[i][j].as_dict(),
+                                 f"overlaps body {shapes['names'][k]!r} by {d * 100:.1f} cm at "
+                                 f"the start posture of instance {i} (at most "
+                                 f"{law.max_start_penetration * 1000:g} mm)")
+
+
+def _signed_distance(x, center, half):
+    """sd of points x (..., 3) from boxes (center, half broadcast against x): < 0 inside."""
+    q = np.abs(x - center) - half
+    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
 
 
 def box_struct(precision: str, model: Model, n: int, device: str, boxes=None,
@@ -212,10 +244,8 @@ def box_struct(precision: str, model: Model, n: int, device: str, boxes=None,
             capsules[key] = value
     c.capsules = wp.array(capsules, dtype=bc.Capsule, device=device)
     boxes_np = np.zeros((rows, width), dtype=bc.Box.numpy_dtype())
-    boxes_np["half"] = 1.0  # unused slots (instances with fewer boxes)
-    for i, group in enumerate(per_instance if width > 0 else []):
-        for j, box in enumerate(group):
-            boxes_np[i, j] = (box.center, box.half_extents, box.friction)
+    if width > 0:  # (unused slots of instances with fewer boxes: never read)
+        boxes_np["center"], boxes_np["half"], boxes_np["friction"], _ = box_arrays(per_instance)
     c.n_boxes = sim.to_device(np.array([len(g) for g in per_instance], np.int32)[:rows],
                               wp.int32, device)
     c.boxes = sim.instance_array(boxes_np, bc.Box, device)
