@@ -247,7 +247,7 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
     ``cylinder`` (a :class:`warp_ep.objects.Cylinder`) adds a free cylinder per instance that
     the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
     and that stands on ``table`` (a plane like ``ground``; None: it falls freely).
-    ``boxes`` (:class:`warp_ep.boxes.SolidBox` es, shared or per instance, see
+    ``boxes`` (:class:`warp_ep.boxes.SolidBox` objects, shared or per instance, see
     :func:`warp_ep.boxes.instance_boxes`) are static obstacles that every capsule of the model
     touches (law: ``box_contact``, a :class:`warp_ep.boxes.BoxContactLaw`)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -326,10 +326,10 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
     body, obj = object_structs(precision, model, N, device, cylinder, table, hand_contact)
-    box_contact, n_boxes = box_struct(precision, model, N, device, boxes, box_law)
+    solid_boxes, n_boxes = box_struct(precision, model, N, device, boxes, box_law)
     p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj,
                                    None if ground is None else ground.sphere_scale(model),
-                                   box_contact)
+                                   solid_boxes)
     gait = batch.gait_arrays()
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, arr(gait[name], wp.int32))
