@@ -25,6 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .batch import Ground
+from .boxes import model_capsules
 from .errors import InputError
 from .models import Model
 
@@ -113,13 +114,12 @@ class HandContact:
     def shapes(self, model: Model) -> dict:
         """The hand's capsules: every body with geometry (capsule radius > 0), or those of
         them named in ``model.meta["grasp_bodies"]`` (the humanoid: right forearm and hand)."""
-        with_geometry = model.capsule_radius > 0
-        if "grasp_bodies" in model.meta:
-            with_geometry &= np.isin(model.body_names, model.meta["grasp_bodies"])
-        bodies = np.flatnonzero(with_geometry).astype(np.int32)
-        return {"body": bodies, "from": model.capsule_from[bodies],
-                "to": model.capsule_to[bodies], "radius": model.capsule_radius[bodies],
-                "names": [model.body_names[b] for b in bodies]}
+        capsules = model_capsules(model)
+        if "grasp_bodies" not in model.meta:
+            return capsules
+        keep = np.isin(capsules["names"], model.meta["grasp_bodies"])
+        return {k: (np.asarray(v)[keep] if k != "names" else
+                    [n for n, kept in zip(v, keep) if kept]) for k, v in capsules.items()}
 
     def laws(self, model: Model) -> dict:
         """Per-capsule contact constants (against an object of ``object_mass``)."""
