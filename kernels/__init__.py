@@ -9,7 +9,9 @@ Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``s
 ``object_contacts`` (hand-cylinder, cylinder-table), ``dynamics`` (ABA, Eq. 7), ``statics``
 (rest lengths, gravity), ``gait`` (state-dependent walking EPs), ``step`` (EP schedule and
 ramp, Eq. 8, integrators, recorder),
-``planning`` (Eq. 1-3).
+``planning`` (Eq. 1-3). The CPU SIMD fast path (float32, W instances per thread) is built by
+:func:`get_simd_kernels` from ``lanes`` (lane algebra), ``simd`` (lane dynamics) and
+``simd_step`` (lane time step).
 """
 
 
@@ -24,7 +26,10 @@ from .free_body import make_free_body
 from .object_contacts import make_object_contacts
 from .gait import make_gait
 from .kinematics import make_kinematics
+from .lanes import make_lanes
 from .planning import make_planning
+from .simd import make_simd
+from .simd_step import make_simd_step
 from .spatial import make_spatial, make_types
 from .springs import JOINT, MUSCLE, make_springs
 from .statics import make_statics
@@ -60,5 +65,20 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
                            step=step, planning=planning)
 
 
-__all__ = ["get_kernels", "PRECISIONS", "RUNNING", "SETTLED", "DIVERGED", "FALLEN",
+SIMD_WIDTHS = (4, 8, 16)
+
+
+@lru_cache(maxsize=None)
+def get_simd_kernels(width: int = 8) -> SimpleNamespace:
+    """The SIMD fast path's lane algebra, structs and kernels for ``width`` lanes (float32)."""
+    if width not in SIMD_WIDTHS:
+        raise ValueError(f"SIMD width must be one of {SIMD_WIDTHS}, got {width!r}")
+    lanes = make_lanes(width)
+    structs = get_kernels("float32").structs
+    simd = make_simd(lanes, structs)
+    step = make_simd_step(lanes, structs, simd)
+    return SimpleNamespace(width=width, lanes=lanes, simd=simd, step=step)
+
+
+__all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED", "DIVERGED", "FALLEN",
            "STATUS_NAMES", "SEMI_IMPLICIT_EULER", "RK4", "MUSCLE", "JOINT"]

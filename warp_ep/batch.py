@@ -22,6 +22,7 @@ from . import simulator as sim
 from .errors import InputError
 from .gait_rule import GaitRule, gait_struct
 from .models import Model
+from .simd import choose_kernel, simulate_simd
 from .trajectory import Trajectory
 
 RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
@@ -240,28 +241,35 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              progress: bool = False, launch_steps: int | None = None,
              ground: Ground | None = None, fall_body: str | None = None,
              fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
-             hand_contact=None) -> Trajectory:
+             hand_contact=None, kernel: str = "auto") -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
     ``ground`` switches on contact of the model's contact spheres with a ground plane; an
     instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
     ``cylinder`` (a :class:`warp_ep.objects.Cylinder`) adds a free cylinder per instance that
     the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
-    and that stands on ``table`` (a plane like ``ground``; None: it falls freely)."""
+    and that stands on ``table`` (a plane like ``ground``; None: it falls freely).
+    ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
+    8 instances per thread in SIMD lanes: float32, euler, no contacts, gait, pushes, hold
+    times or cylinder; :mod:`warp_ep.simd`) or "auto" (simd where it applies)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
+    kernel = choose_kernel(kernel, batch, integrator=integrator, device=device,
+                           precision=precision, ground=ground, fall_body=fall_body,
+                           cylinder=cylinder)
     if workers > 1 and device == "cpu" and len(batch) > 1:
         return _simulate_parallel(batch, workers, duration=duration, dt=dt,
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
                                   settle_speed=settle_speed, ground=ground,
                                   fall_body=fall_body, fall_height=fall_height,
-                                  cylinder=cylinder, table=table, hand_contact=hand_contact)
+                                  cylinder=cylinder, table=table, hand_contact=hand_contact,
+                                  kernel=kernel)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
                          launch_steps=launch_steps, ground=ground, fall_body=fall_body,
                          fall_height=fall_height, cylinder=cylinder, table=table,
-                         hand_contact=hand_contact)
+                         hand_contact=hand_contact, kernel=kernel)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -285,7 +293,7 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
                   max_speed, settle_speed, progress, launch_steps, ground=None,
                   fall_body=None, fall_height=0.0, cylinder=None, table=None,
-                  hand_contact=None) -> Trajectory:
+                  hand_contact=None, kernel="scalar") -> Trajectory:
     from .objects import object_structs
 
     wp, K = sim.warp(), sim.kernels(precision)
@@ -303,6 +311,10 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                            precision=precision).reshape(N, E, S)
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
                          spring_mode=spring_mode, device=device, precision=precision)
+    if kernel == "simd":
+        return _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
+                                record_every=record_every, max_speed=max_speed,
+                                settle_speed=settle_speed, launch_steps=launch_steps)
 
     def arr(values, dtype=T.scalar):  # per-instance arrays, in the device's layout
         return sim.instance_array(values, dtype, device)
@@ -396,6 +408,33 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         table_force=sim.to_numpy(r.table_force),
         status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
+
+
+def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
+                     settle_speed, launch_steps) -> Trajectory:
+    """_simulate_one's result computed by the SIMD fast path (warp_ep/simd.py)."""
+    out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
+                        max_speed=max_speed, launch_steps=launch_steps)
+    N, n_frames = len(batch), out["q"].shape[1]
+    model = batch.model
+    status = out["status"].astype(np.int8)
+    ramp_done = (out["ep_index"] == batch.n_eps - 1) & \
+        (out["ramp_step"] >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
+    settled = (status == RUNNING) & ramp_done & \
+        (np.abs(out["qd_final"]).max(axis=1) < settle_speed)
+    status[settled] = SETTLED
+
+    def nan(*shape):
+        return np.full((N, n_frames, *shape), np.nan, dtype=np.float32)
+
+    return Trajectory(
+        model_name=model.name, dt=dt, record_every=int(record_every),
+        t=np.arange(n_frames) * dt * record_every, q=out["q"], qd=out["qd"], hand=out["hand"],
+        energy=out["energy"], contact_force=nan(model.n_contacts), object_pose=nan(7),
+        object_velocity=nan(6), object_force=nan(0), hand_force=nan(3),
+        table_force=np.full((N, n_frames), np.nan, dtype=np.float32), status=status,
+        ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
+        precision="float32", device="cpu", integrator="euler")
 
 
 def _progress_bar(total: int, enabled: bool, desc: str):

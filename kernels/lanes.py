@@ -1,0 +1,272 @@
+"""Lane algebra: float32 arithmetic on W instances at once, for the CPU SIMD fast path.
+
+A *lane* is a ``wp.types.vector(W, float32)`` holding one number of W different instances;
+elementwise Warp operations on it (``+``, ``-``, scalar ``*``, ``wp.cw_mul``, ``wp.cw_div``,
+``wp.abs``, ``wp.min``, ``wp.max``) compile to loops of fixed length W that the CPU compiler turns
+into SIMD instructions, so one Warp thread advances W instances with the same instruction
+stream. Warp vectors cannot nest (there is no vec3 of lanes), so the 3-D quantities are small
+matrices whose rows are lanes:
+
+* ``lane3``  (3, W): a 3-vector per instance, row c = component c;
+* ``lane33`` (9, W): a 3x3 matrix per instance, row 3 r + c = entry (r, c);
+* ``lane_inertia`` (21, W): a symmetric 6x6 spatial inertia ``[[A, B], [B^T, M]]`` per instance,
+  rows 0-5 the symmetric A (xx, yy, zz, xy, xz, yz), rows 6-14 B (row-major), rows 15-20 the
+  symmetric M (same order as A). Storing the 21 independent entries instead of 36 saves
+  memory traffic and a third of the flops of the ABA's rank-one updates.
+
+Spatial vectors are pairs of lane3 (angular or moment part, linear or force part), as in
+spatial.py. Functions that have no elementwise Warp built-in for vectors (sine, cosine, square
+root) are written here: :func:`sincos` by polynomials, :func:`sqrt` as a W-long loop.
+
+Everything comes from :func:`make_lanes`, called once per width.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+# sin / cos (x / 2) on [-pi/2, pi/2] by Taylor polynomials to degree 11 / 12: truncation errors
+# (pi/2)^13 / 13! = 6e-8 and (pi/2)^14 / 14! = 6e-9, below float32 resolution
+_SIN = (1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0, -1.0 / 39916800.0)
+_COS = (1.0, -1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0,
+        1.0 / 479001600.0)
+# 2 pi split in two (Cody-Waite): TWO_PI_HI has few mantissa bits, so k * TWO_PI_HI is exact
+SIN0, SIN1, SIN2, SIN3, SIN4, SIN5 = _SIN  # Warp kernels read scalar constants, not tuples
+COS0, COS1, COS2, COS3, COS4, COS5, COS6 = _COS
+TWO_PI_HI = 6.28125
+TWO_PI_LO = 0.0019353071795864769
+ROUND_MAGIC = 12582912.0  # 1.5 * 2^23: (y + M) - M rounds a float32 |y| < 2^22 to an integer
+
+
+def make_lanes(width: int) -> SimpleNamespace:
+    W = int(width)
+    f32 = wp.float32
+    lane = wp.types.vector(W, f32)
+    ilane = wp.types.vector(W, wp.int32)
+    lane3 = wp.types.matrix((3, W), f32)
+    lane33 = wp.types.matrix((9, W), f32)
+    lane_inertia = wp.types.matrix((21, W), f32)
+    vec3 = wp.types.vector(3, f32)
+    mat33 = wp.types.matrix((3, 3), f32)
+
+    @wp.func
+    def mul(a: lane, b: lane):
+        return wp.cw_mul(a, b)
+
+    @wp.func
+    def sqrt(x: lane):
+        out = lane()
+        for l in range(W):
+            out[l] = wp.sqrt(x[l])
+        return out
+
+    @wp.func
+    def sincos(x: lane):
+        """sin x, cos x: reduce x to y in [-pi, pi] (y = x - 2 pi k, k = round(x / 2 pi)), take
+        h = y / 2 by polynomials, then sin y = 2 sin h cos h, cos y = (cos h - sin h)(cos h +
+        sin h). Accurate to a few float32 ulps for |x| < 2^22."""
+        k = (x * f32(1.0 / 6.283185307179586) + lane(f32(ROUND_MAGIC))) - lane(f32(ROUND_MAGIC))
+        h = ((x - k * f32(TWO_PI_HI)) - k * f32(TWO_PI_LO)) * f32(0.5)
+        h2 = mul(h, h)
+        s = lane(f32(SIN5))
+        s = lane(f32(SIN4)) + mul(h2, s)
+        s = lane(f32(SIN3)) + mul(h2, s)
+        s = lane(f32(SIN2)) + mul(h2, s)
+        s = lane(f32(SIN1)) + mul(h2, s)
+        s = mul(h, lane(f32(SIN0)) + mul(h2, s))
+        c = lane(f32(COS6))
+        c = lane(f32(COS5)) + mul(h2, c)
+        c = lane(f32(COS4)) + mul(h2, c)
+        c = lane(f32(COS3)) + mul(h2, c)
+        c = lane(f32(COS2)) + mul(h2, c)
+        c = lane(f32(COS1)) + mul(h2, c)
+        c = lane(f32(COS0)) + mul(h2, c)
+        return f32(2.0) * mul(s, c), mul(c - s, c + s)
+
+    # ---- 3-vectors ----------------------------------------------------------------------------
+    @wp.func
+    def v3(x: lane, y: lane, z: lane):
+        return wp.matrix_from_rows(x, y, z)
+
+    @wp.func
+    def broadcast3(v: vec3):
+        """The same 3-vector in every lane."""
+        return v3(lane(v[0]), lane(v[1]), lane(v[2]))
+
+    @wp.func
+    def scale3(v: lane3, s: lane):
+        return v3(mul(v[0], s), mul(v[1], s), mul(v[2], s))
+
+    @wp.func
+    def dot3(a: lane3, b: lane3):
+        return mul(a[0], b[0]) + mul(a[1], b[1]) + mul(a[2], b[2])
+
+    @wp.func
+    def cross3(a: lane3, b: lane3):
+        return v3(mul(a[1], b[2]) - mul(a[2], b[1]),
+                  mul(a[2], b[0]) - mul(a[0], b[2]),
+                  mul(a[0], b[1]) - mul(a[1], b[0]))
+
+    # ---- 3x3 matrices (rotations) -------------------------------------------------------------
+    @wp.func
+    def identity33():
+        R = lane33()
+        R[0] = lane(f32(1.0))
+        R[4] = lane(f32(1.0))
+        R[8] = lane(f32(1.0))
+        return R
+
+    @wp.func
+    def broadcast33(M: mat33):
+        R = lane33()
+        for r in range(3):
+            for c in range(3):
+                R[3 * r + c] = lane(M[r, c])
+        return R
+
+    @wp.func
+    def rotate(R: lane33, v: lane3):
+        """R v."""
+        return v3(mul(R[0], v[0]) + mul(R[1], v[1]) + mul(R[2], v[2]),
+                  mul(R[3], v[0]) + mul(R[4], v[1]) + mul(R[5], v[2]),
+                  mul(R[6], v[0]) + mul(R[7], v[1]) + mul(R[8], v[2]))
+
+    @wp.func
+    def rotate_const(R: lane33, v: vec3):
+        """R v for a vector shared by all lanes."""
+        return v3(R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
+                  R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
+                  R[6] * v[0] + R[7] * v[1] + R[8] * v[2])
+
+    @wp.func
+    def matmul33(A: lane33, B: lane33):
+        out = lane33()
+        for r in range(3):
+            for c in range(3):
+                out[3 * r + c] = (mul(A[3 * r], B[c]) + mul(A[3 * r + 1], B[3 + c])
+                                  + mul(A[3 * r + 2], B[6 + c]))
+        return out
+
+    @wp.func
+    def matmul33_const(A: lane33, B: mat33):
+        """A B for a matrix B shared by all lanes."""
+        out = lane33()
+        for r in range(3):
+            for c in range(3):
+                out[3 * r + c] = A[3 * r] * B[0, c] + A[3 * r + 1] * B[1, c] + A[3 * r + 2] * B[2, c]
+        return out
+
+    @wp.func
+    def axis_angle(k: vec3, c: lane, s: lane):
+        """Rodrigues, R = I cos a + sin a [k]x + (1 - cos a) k k^T for a unit axis k shared by
+        all lanes, from c = cos a and s = sin a: R_rc = k_r k_c + c (delta_rc - k_r k_c)
+        + s [k]x_rc."""
+        skew = mat33(f32(0.0), -k[2], k[1], k[2], f32(0.0), -k[0], -k[1], k[0], f32(0.0))
+        R = lane33()
+        for r in range(3):
+            for col in range(3):
+                kk = k[r] * k[col]
+                delta = f32(0.0)
+                if r == col:
+                    delta = f32(1.0)
+                R[3 * r + col] = lane(kk) + c * (delta - kk) + s * skew[r, col]
+        return R
+
+    # ---- spatial vectors as (top, bottom) lane3 pairs ------------------------------------------
+    @wp.func
+    def cross_motion(w: lane3, v: lane3, xw: lane3, xv: lane3):
+        """(w, v) x (xw, xv) for motion vectors: (w x xw, w x xv + v x xw)."""
+        return cross3(w, xw), cross3(w, xv) + cross3(v, xw)
+
+    @wp.func
+    def cross_force(w: lane3, v: lane3, n: lane3, f: lane3):
+        """(w, v) x* (n, f) for a force vector: (w x n + v x f, w x f)."""
+        return cross3(w, n) + cross3(v, f), cross3(w, f)
+
+    @wp.func
+    def point_velocity(w: lane3, v: lane3, point: lane3):
+        """Velocity of the body point at world position ``point``: v + w x p."""
+        return v + cross3(w, point)
+
+    # ---- symmetric spatial inertias ------------------------------------------------------------
+    @wp.func
+    def sym_apply(I: lane_inertia, o: int, x: lane3):
+        """The symmetric 3x3 block of I at row offset o (0: A, 15: M) times x."""
+        return v3(mul(I[o], x[0]) + mul(I[o + 3], x[1]) + mul(I[o + 4], x[2]),
+                  mul(I[o + 3], x[0]) + mul(I[o + 1], x[1]) + mul(I[o + 5], x[2]),
+                  mul(I[o + 4], x[0]) + mul(I[o + 5], x[1]) + mul(I[o + 2], x[2]))
+
+    @wp.func
+    def inertia_apply(I: lane_inertia, w: lane3, v: lane3):
+        """[[A, B], [B^T, M]] (w, v) = (A w + B v, B^T w + M v)."""
+        Bv = v3(mul(I[6], v[0]) + mul(I[7], v[1]) + mul(I[8], v[2]),
+                mul(I[9], v[0]) + mul(I[10], v[1]) + mul(I[11], v[2]),
+                mul(I[12], v[0]) + mul(I[13], v[1]) + mul(I[14], v[2]))
+        Btw = v3(mul(I[6], w[0]) + mul(I[9], w[1]) + mul(I[12], w[2]),
+                 mul(I[7], w[0]) + mul(I[10], w[1]) + mul(I[13], w[2]),
+                 mul(I[8], w[0]) + mul(I[11], w[1]) + mul(I[14], w[2]))
+        return sym_apply(I, 0, w) + Bv, Btw + sym_apply(I, 15, v)
+
+    @wp.func
+    def sym_outer_minus(I: lane_inertia, o: int, a: lane3, ad: lane3):
+        """Symmetric block at offset o minus a ad^T (a ad^T is symmetric when ad = a d)."""
+        out = I
+        out[o] = I[o] - mul(a[0], ad[0])
+        out[o + 1] = I[o + 1] - mul(a[1], ad[1])
+        out[o + 2] = I[o + 2] - mul(a[2], ad[2])
+        out[o + 3] = I[o + 3] - mul(a[0], ad[1])
+        out[o + 4] = I[o + 4] - mul(a[0], ad[2])
+        out[o + 5] = I[o + 5] - mul(a[1], ad[2])
+        return out
+
+    @wp.func
+    def inertia_minus_outer(I: lane_inertia, ut: lane3, ub: lane3, d: lane):
+        """I - U U^T d for U = (ut, ub): A -= ut ut^T d, B -= ut ub^T d, M -= ub ub^T d."""
+        utd = scale3(ut, d)
+        out = sym_outer_minus(I, 0, ut, utd)
+        out = sym_outer_minus(out, 15, ub, scale3(ub, d))
+        for r in range(3):
+            for c in range(3):
+                out[6 + 3 * r + c] = out[6 + 3 * r + c] - mul(utd[r], ub[c])
+        return out
+
+    @wp.func
+    def rigid_inertia(mass: f32, com: lane3, R: lane33, inertia_local: mat33):
+        """Spatial inertia at the world origin of a body with world COM ``com``, rotation R and
+        body-frame inertia about its COM ``inertia_local``: Ic = R I_local R^T and
+        I = [[Ic + m (|c|^2 1 - c c^T), m [c]x], [m [c]x^T, m 1]]
+        (the same matrix as spatial.rigid_inertia, since [c]x [c]x^T = |c|^2 1 - c c^T)."""
+        RI = matmul33_const(R, inertia_local)
+        I = lane_inertia()
+        cc = dot3(com, com)
+        mc = com * mass
+        # A: (xx, yy, zz, xy, xz, yz) of Ic + m (|c|^2 1 - c c^T)
+        I[0] = mul(RI[0], R[0]) + mul(RI[1], R[1]) + mul(RI[2], R[2]) + mass * cc - mul(mc[0], com[0])
+        I[1] = mul(RI[3], R[3]) + mul(RI[4], R[4]) + mul(RI[5], R[5]) + mass * cc - mul(mc[1], com[1])
+        I[2] = mul(RI[6], R[6]) + mul(RI[7], R[7]) + mul(RI[8], R[8]) + mass * cc - mul(mc[2], com[2])
+        I[3] = mul(RI[0], R[3]) + mul(RI[1], R[4]) + mul(RI[2], R[5]) - mul(mc[0], com[1])
+        I[4] = mul(RI[0], R[6]) + mul(RI[1], R[7]) + mul(RI[2], R[8]) - mul(mc[0], com[2])
+        I[5] = mul(RI[3], R[6]) + mul(RI[4], R[7]) + mul(RI[5], R[8]) - mul(mc[1], com[2])
+        # B = m [c]x = [[0, -m c_z, m c_y], [m c_z, 0, -m c_x], [-m c_y, m c_x, 0]]
+        I[7] = -mc[2]
+        I[8] = mc[1]
+        I[9] = mc[2]
+        I[11] = -mc[0]
+        I[12] = -mc[1]
+        I[13] = mc[0]
+        # M = m 1
+        I[15] = lane(mass)
+        I[16] = lane(mass)
+        I[17] = lane(mass)
+        return I
+
+    return SimpleNamespace(
+        width=W, lane=lane, ilane=ilane, lane3=lane3, lane33=lane33, lane_inertia=lane_inertia,
+        vec3=vec3, mat33=mat33, mul=mul, sqrt=sqrt, sincos=sincos, v3=v3, broadcast3=broadcast3,
+        scale3=scale3, dot3=dot3, cross3=cross3, identity33=identity33, broadcast33=broadcast33,
+        rotate=rotate, rotate_const=rotate_const, matmul33=matmul33,
+        matmul33_const=matmul33_const, axis_angle=axis_angle, cross_motion=cross_motion,
+        cross_force=cross_force, point_velocity=point_velocity, sym_apply=sym_apply,
+        inertia_apply=inertia_apply, inertia_minus_outer=inertia_minus_outer,
+        rigid_inertia=rigid_inertia)

@@ -1,0 +1,256 @@
+"""The CPU SIMD fast path: one Warp thread advances a *group* of W instances held in lanes.
+
+The physics is that of the scalar kernel (kinematics.py, springs.py, dynamics.py, step.py),
+written once more over the lane algebra of lanes.py: Warp vectors cannot hold vectors, so the
+scalar kernel's vec3 / mat66 code cannot be instantiated with a lane as its scalar, and a
+source-to-source generator would be larger than this file. Kept to the subset the benchmark and
+plain reaches use: float32, semi-implicit Euler, revolute and prismatic joints, muscle or joint
+springs, the Eq. 8 ramp and the ||q - q_EP|| < tol EP schedule, per-lane divergence; no
+contacts, gait rule, pushes, hold times or free cylinder (warp_ep/simd.py checks this and the
+tests in tests/test_simd.py hold it to the scalar path).
+
+Per step, with the same equations as the scalar kernel (see those files for their derivation):
+forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
+c_b = v_b x S_b qd_b; spring forces (Eq. 6) as world spatial forces; the world-frame ABA
+(dynamics.py) with each articulated inertia stored as its 21 independent entries; then
+qd += dt qdd, q += dt qd.
+
+Lanes never mix: every operation is elementwise over the W instances, so a NaN in one lane
+stays there. A lane that diverges is flagged DIVERGED, its state is frozen at the diverged values
+(as the scalar kernel leaves it), and its later frames stay NaN; the other lanes go on. Arrays
+are indexed [group, ...] and hold one lane per element; warp_ep/simd.py converts from and to the
+instance-major layout and pads the last group with copies of a real instance, never written out.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+
+def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
+    W = L.width
+    f32 = wp.float32
+    lane, ilane, lane3, lane33, lane_inertia = L.lane, L.ilane, L.lane3, L.lane33, L.lane_inertia
+    ModelArrays = st.ModelArrays  # the float32 model struct of the scalar kernels
+    module = f"warp_ep_simd{W}"
+
+    @wp.struct
+    class LaneScratch:
+        rot: wp.array2d(dtype=lane33)  # body world rotation
+        pos: wp.array2d(dtype=lane3)  # body world origin
+        s_top: wp.array2d(dtype=lane3)  # motion subspace S_b = (s_top, s_bottom)
+        s_bottom: wp.array2d(dtype=lane3)
+        vel_w: wp.array2d(dtype=lane3)  # body spatial velocity v_b = (vel_w, vel_v)
+        vel_v: wp.array2d(dtype=lane3)
+        bias_w: wp.array2d(dtype=lane3)  # velocity-product acceleration c_b
+        bias_v: wp.array2d(dtype=lane3)
+        art_inertia: wp.array2d(dtype=lane_inertia)  # children's share of I^A_b
+        art_n: wp.array2d(dtype=lane3)  # children's share of p^A_b
+        art_f: wp.array2d(dtype=lane3)
+        u_top: wp.array2d(dtype=lane3)  # U_b = I^A_b S_b
+        u_bottom: wp.array2d(dtype=lane3)
+        d_inv: wp.array2d(dtype=lane)  # 1 / (S_b . U_b)
+        u: wp.array2d(dtype=lane)  # tau_b - S_b . p^A_b
+        acc_w: wp.array2d(dtype=lane3)  # body spatial acceleration a_b
+        acc_v: wp.array2d(dtype=lane3)
+        f_n: wp.array2d(dtype=lane3)  # external spatial force on body b (springs)
+        f_f: wp.array2d(dtype=lane3)
+        tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
+        qdd: wp.array2d(dtype=lane)
+
+    @wp.struct
+    class LaneParams:
+        joint_rot_identity: wp.array(dtype=wp.int32)  # 1 where joint_rot is the identity
+        stiffness: wp.array2d(dtype=lane)  # [group, spring]
+        damping: wp.array2d(dtype=lane)
+        ep_rest: wp.array3d(dtype=lane)  # [group, ep, spring]
+        ep_q: wp.array3d(dtype=lane)  # [group, ep, dof]
+        ramp_steps: wp.array2d(dtype=ilane)  # [group, ep] T of Eq. 8
+        n_eps: wp.array(dtype=ilane)
+        switch_tol: wp.array(dtype=lane)
+        spring_mode: int
+        dt: f32
+        max_speed: f32
+
+    @wp.struct
+    class LaneState:
+        q: wp.array2d(dtype=lane)
+        qd: wp.array2d(dtype=lane)
+        rest: wp.array2d(dtype=lane)  # rest lengths in force
+        ramp_from: wp.array2d(dtype=lane)  # rest lengths when the current EP was set
+        ramp_to: wp.array2d(dtype=lane)  # the current EP's rest lengths
+        target_q: wp.array2d(dtype=lane)  # the current EP's posture
+        ramp_len: wp.array(dtype=lane)  # the current EP's T, as a float
+        ep_index: wp.array(dtype=ilane)
+        ramp_step: wp.array(dtype=ilane)
+        ep_start_step: wp.array2d(dtype=ilane)  # [group, ep]
+        step: wp.array(dtype=wp.int32)  # steps taken by the group's running lanes
+        status: wp.array(dtype=ilane)
+
+    @wp.struct
+    class LaneRecorder:
+        every: int
+        n_frames: int
+        q: wp.array3d(dtype=lane)  # [group, frame, dof]
+        qd: wp.array3d(dtype=lane)
+        rest: wp.array3d(dtype=lane)  # [group, frame, spring]: energy is formed from it later
+
+    # ---- kinematics, velocities, springs, ABA --------------------------------------------------
+    @wp.func
+    def forward_kinematics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                           s: LaneScratch):
+        """kinematics.forward_kinematics over lanes."""
+        for b in range(m.n_dof):
+            parent = m.parent[b]
+            frame_rot = L.broadcast33(m.joint_rot[b])
+            frame_pos = L.broadcast3(m.joint_pos[b])
+            if parent >= 0:
+                parent_rot = s.rot[g, parent]
+                frame_pos = s.pos[g, parent] + L.rotate_const(parent_rot, m.joint_pos[b])
+                if p.joint_rot_identity[b] != 0:
+                    frame_rot = parent_rot
+                else:
+                    frame_rot = L.matmul33_const(parent_rot, m.joint_rot[b])
+            axis = L.rotate_const(frame_rot, m.joint_axis[b])
+            if m.joint_type[b] == 0:
+                sn, c = L.sincos(q[g, b])
+                s.rot[g, b] = L.matmul33(frame_rot, L.axis_angle(m.joint_axis[b], c, sn))
+                s.pos[g, b] = frame_pos
+                s.s_top[g, b] = axis
+                s.s_bottom[g, b] = L.cross3(frame_pos, axis)
+            else:
+                s.rot[g, b] = frame_rot
+                s.pos[g, b] = frame_pos + L.scale3(axis, q[g, b])
+                s.s_top[g, b] = lane3()
+                s.s_bottom[g, b] = axis
+
+    @wp.func
+    def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
+        if body < 0:
+            return L.broadcast3(point)
+        return s.pos[g, body] + L.rotate_const(s.rot[g, body], point)
+
+    @wp.func
+    def body_velocities(m: ModelArrays, g: int, qd: wp.array2d(dtype=lane), s: LaneScratch):
+        for b in range(m.n_dof):
+            parent = m.parent[b]
+            w = lane3()
+            v = lane3()
+            if parent >= 0:
+                w = s.vel_w[g, parent]
+                v = s.vel_v[g, parent]
+            joint_w = L.scale3(s.s_top[g, b], qd[g, b])
+            joint_v = L.scale3(s.s_bottom[g, b], qd[g, b])
+            w = w + joint_w
+            v = v + joint_v
+            s.vel_w[g, b] = w
+            s.vel_v[g, b] = v
+            bias_w, bias_v = L.cross_motion(w, v, joint_w, joint_v)
+            s.bias_w[g, b] = bias_w
+            s.bias_v[g, b] = bias_v
+            s.f_n[g, b] = lane3()
+            s.f_f[g, b] = lane3()
+            s.tau[g, b] = lane()
+
+    @wp.func
+    def apply_springs(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                      qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
+        """springs.apply_springs over lanes: tension K (l - l_r) + B dl/dt (Eq. 6) pulling b by
+        -F u and a by +F u, or the joint spring -K (q - q_r) - B qd."""
+        for k in range(m.n_springs):
+            K = p.stiffness[g, k]
+            B = p.damping[g, k]
+            if p.spring_mode == 0:
+                body_a = m.spring_body_a[k]
+                body_b = m.spring_body_b[k]
+                a = world_point(g, body_a, m.spring_point_a[k], s)
+                b = world_point(g, body_b, m.spring_point_b[k], s)
+                delta = b - a
+                length = L.sqrt(L.dot3(delta, delta))
+                unit = L.scale3(delta, wp.cw_div(lane(f32(1.0)), length))
+                va = lane3()
+                if body_a >= 0:
+                    va = L.point_velocity(s.vel_w[g, body_a], s.vel_v[g, body_a], a)
+                vb = L.point_velocity(s.vel_w[g, body_b], s.vel_v[g, body_b], b)
+                length_rate = L.dot3(unit, vb - va)
+                tension = L.mul(K, length - rest[g, k]) + L.mul(B, length_rate)
+                force_on_b = L.scale3(unit, -tension)
+                s.f_n[g, body_b] = s.f_n[g, body_b] + L.cross3(b, force_on_b)
+                s.f_f[g, body_b] = s.f_f[g, body_b] + force_on_b
+                if body_a >= 0:
+                    s.f_n[g, body_a] = s.f_n[g, body_a] - L.cross3(a, force_on_b)
+                    s.f_f[g, body_a] = s.f_f[g, body_a] - force_on_b
+            else:
+                j = m.spring_dof[k]
+                s.tau[g, j] = s.tau[g, j] - L.mul(K, q[g, j] - rest[g, k]) - L.mul(B, qd[g, j])
+
+    @wp.func
+    def articulated_body(m: ModelArrays, g: int, s: LaneScratch):
+        """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
+        for r in range(m.n_dof):
+            b = m.n_dof - 1 - r
+            R = s.rot[g, b]
+            com = s.pos[g, b] + L.rotate_const(R, m.body_com[b])
+            inertia = L.rigid_inertia(m.body_mass[b], com, R, m.body_inertia[b])
+            w = s.vel_w[g, b]
+            v = s.vel_v[g, b]
+            mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
+            force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
+            force_n = force_n - s.f_n[g, b]
+            force_f = force_f - s.f_f[g, b]
+            if m.has_children[b] != 0:
+                inertia = inertia + s.art_inertia[g, b]
+                force_n = force_n + s.art_n[g, b]
+                force_f = force_f + s.art_f[g, b]
+            S_top = s.s_top[g, b]
+            S_bottom = s.s_bottom[g, b]
+            U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
+            d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
+            u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
+            s.u_top[g, b] = U_top
+            s.u_bottom[g, b] = U_bottom
+            s.d_inv[g, b] = d_inv
+            s.u[g, b] = u
+            parent = m.parent[b]
+            if parent >= 0:
+                inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
+                pass_n, pass_f = L.inertia_apply(inertia_a, s.bias_w[g, b], s.bias_v[g, b])
+                u_d = L.mul(u, d_inv)
+                pass_n = force_n + pass_n + L.scale3(U_top, u_d)
+                pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
+                if m.first_child[b] != 0:
+                    s.art_inertia[g, parent] = inertia_a
+                    s.art_n[g, parent] = pass_n
+                    s.art_f[g, parent] = pass_f
+                else:
+                    s.art_inertia[g, parent] = s.art_inertia[g, parent] + inertia_a
+                    s.art_n[g, parent] = s.art_n[g, parent] + pass_n
+                    s.art_f[g, parent] = s.art_f[g, parent] + pass_f
+        for b in range(m.n_dof):
+            parent = m.parent[b]
+            a_w = lane3()
+            a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
+            if parent >= 0:
+                a_w = s.acc_w[g, parent]
+                a_v = s.acc_v[g, parent]
+            a_w = a_w + s.bias_w[g, b]
+            a_v = a_v + s.bias_v[g, b]
+            qdd = L.mul(s.u[g, b] - L.dot3(s.u_top[g, b], a_w) - L.dot3(s.u_bottom[g, b], a_v),
+                        s.d_inv[g, b])
+            s.qdd[g, b] = qdd
+            s.acc_w[g, b] = a_w + L.scale3(s.s_top[g, b], qdd)
+            s.acc_v[g, b] = a_v + L.scale3(s.s_bottom[g, b], qdd)
+
+    @wp.func
+    def forward_dynamics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                         qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane),
+                         s: LaneScratch):
+        forward_kinematics(m, p, g, q, s)
+        body_velocities(m, g, qd, s)
+        apply_springs(m, p, g, q, qd, rest, s)
+        articulated_body(m, g, s)
+
+    return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
+                           LaneRecorder=LaneRecorder, forward_dynamics=forward_dynamics,
+                           module=module)

@@ -1,0 +1,194 @@
+"""The SIMD fast path's time step: step.py's schedule and integrator over lanes of W instances.
+
+Per step and lane, as step.simulate: the Eq. 8 ramp ``l_r = l_from + (l_EP - l_from) min((r + 1)
+/ T, 1)``, qdd by the lane ABA (simd.py), semi-implicit Euler ``qd += dt qdd, q += dt qd``,
+the divergence test (non-finite state or |qd| > max_speed), the switch to the next EP once
+``||q - q_EP|| < tol``, and a frame every ``every`` steps. The bookkeeping that differs between
+lanes (counters, EP switches, status) runs as short loops over the W lanes; the physics is
+elementwise. A group whose lanes have all stopped returns.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+from .step import DIVERGED, RUNNING
+
+
+def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace):
+    W = L.width
+    f32 = wp.float32
+    lane, ilane = L.lane, L.ilane
+    ModelArrays = st.ModelArrays
+    LaneParams, LaneState = simd.LaneParams, simd.LaneState
+    LaneRecorder, LaneScratch = simd.LaneRecorder, simd.LaneScratch
+
+    def kernel(f):
+        return wp.kernel(f, enable_backward=False, module=simd.module)
+
+    @wp.func
+    def keep_stopped(new: lane, old: lane, running: ilane):
+        """``new`` in the running lanes, ``old`` in the stopped ones."""
+        out = new
+        for l in range(W):
+            if running[l] == 0:
+                out[l] = old[l]
+        return out
+
+    @wp.func
+    def update_rest_lengths(m: ModelArrays, x: LaneState, g: int):
+        """Eq. 8 ramp of every lane towards its current EP."""
+        ramp_step = x.ramp_step[g]
+        steps_done = lane()
+        for l in range(W):
+            steps_done[l] = f32(ramp_step[l] + 1)
+        frac = wp.min(wp.cw_div(steps_done, x.ramp_len[g]), lane(f32(1.0)))
+        for k in range(m.n_springs):
+            start = x.ramp_from[g, k]
+            x.rest[g, k] = start + L.mul(x.ramp_to[g, k] - start, frac)
+
+    @wp.func
+    def set_ep(m: ModelArrays, p: LaneParams, x: LaneState, g: int, l: int, e: int):
+        """Lane l takes EP e: its rest lengths, posture and T become the ramp's target."""
+        for k in range(m.n_springs):
+            to = x.ramp_to[g, k]
+            to[l] = p.ep_rest[g, e, k][l]
+            x.ramp_to[g, k] = to
+        for j in range(m.n_dof):
+            target = x.target_q[g, j]
+            target[l] = p.ep_q[g, e, j][l]
+            x.target_q[g, j] = target
+        ramp_len = x.ramp_len[g]
+        ramp_len[l] = f32(p.ramp_steps[g, e][l])
+        x.ramp_len[g] = ramp_len
+
+    @wp.func
+    def diverged_lanes(m: ModelArrays, p: LaneParams, x: LaneState, g: int):
+        """1 in the lanes whose state is non-finite or faster than max_speed."""
+        poison = lane()  # 0 * x is NaN exactly where x is NaN or infinite
+        fastest = lane()
+        for j in range(m.n_dof):
+            qd = x.qd[g, j]
+            poison = poison + f32(0.0) * x.q[g, j] + f32(0.0) * qd
+            fastest = wp.max(fastest, wp.abs(qd))
+        bad = ilane()
+        for l in range(W):
+            if not (poison[l] == f32(0.0) and fastest[l] <= p.max_speed):
+                bad[l] = 1
+        return bad
+
+    @wp.func
+    def maybe_switch_ep(m: ModelArrays, p: LaneParams, x: LaneState, g: int, running: ilane):
+        """step.maybe_switch_ep per running lane: the next EP once ||q - q_EP|| < switch_tol."""
+        dist2 = lane()
+        for j in range(m.n_dof):
+            d = x.q[g, j] - x.target_q[g, j]
+            dist2 = dist2 + L.mul(d, d)
+        tol = p.switch_tol[g]
+        close = L.mul(tol, tol)
+        ep_index = x.ep_index[g]
+        ramp_step = x.ramp_step[g]
+        n_eps = p.n_eps[g]
+        for l in range(W):
+            nxt = ep_index[l] + 1
+            if running[l] != 0 and nxt < n_eps[l] and dist2[l] < close[l]:
+                for k in range(m.n_springs):
+                    start = x.ramp_from[g, k]
+                    start[l] = x.rest[g, k][l]
+                    x.ramp_from[g, k] = start
+                set_ep(m, p, x, g, l, nxt)
+                ep_index[l] = nxt
+                ramp_step[l] = 0
+                started = x.ep_start_step[g, nxt]
+                started[l] = x.step[g]
+                x.ep_start_step[g, nxt] = started
+        x.ep_index[g] = ep_index
+        x.ramp_step[g] = ramp_step
+
+    @wp.func
+    def record_frame(m: ModelArrays, x: LaneState, r: LaneRecorder, g: int, frame: int,
+                     running: ilane, n_running: int):
+        """q, qd and rest lengths of the running lanes (the stopped lanes' frames stay NaN)."""
+        nan = lane(wp.nan)
+        for j in range(m.n_dof):
+            q = x.q[g, j]
+            qd = x.qd[g, j]
+            if n_running < W:
+                q = keep_stopped(q, nan, running)
+                qd = keep_stopped(qd, nan, running)
+            r.q[g, frame, j] = q
+            r.qd[g, frame, j] = qd
+        for k in range(m.n_springs):
+            rest = x.rest[g, k]
+            if n_running < W:
+                rest = keep_stopped(rest, nan, running)
+            r.rest[g, frame, k] = rest
+
+    @wp.func
+    def running_lanes(x: LaneState, g: int):
+        status = x.status[g]
+        running = ilane()
+        n_running = int(0)
+        for l in range(W):
+            if status[l] == RUNNING:
+                running[l] = 1
+                n_running = n_running + 1
+        return running, n_running
+
+    @kernel
+    def start(m: ModelArrays, p: LaneParams, x: LaneState, r: LaneRecorder):
+        """Every lane takes its first EP; frame 0."""
+        g = wp.tid()
+        for l in range(W):
+            set_ep(m, p, x, g, l, 0)
+        update_rest_lengths(m, x, g)
+        running, n_running = running_lanes(x, g)
+        record_frame(m, x, r, g, 0, running, n_running)
+
+    @kernel
+    def simulate(m: ModelArrays, p: LaneParams, x: LaneState, r: LaneRecorder, s: LaneScratch,
+                 num_steps: int):
+        g = wp.tid()
+        for _k in range(num_steps):
+            running, n_running = running_lanes(x, g)
+            if n_running == 0:
+                return
+            update_rest_lengths(m, x, g)
+            simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, s)
+            for j in range(m.n_dof):  # semi-implicit Euler, stopped lanes kept as they were
+                qd_old = x.qd[g, j]
+                q_old = x.q[g, j]
+                qd = qd_old + p.dt * s.qdd[g, j]
+                q = q_old + p.dt * qd
+                if n_running < W:
+                    qd = keep_stopped(qd, qd_old, running)
+                    q = keep_stopped(q, q_old, running)
+                x.qd[g, j] = qd
+                x.q[g, j] = q
+            x.step[g] = x.step[g] + 1
+            ramp_step = x.ramp_step[g]
+            bad = diverged_lanes(m, p, x, g)
+            status = x.status[g]
+            for l in range(W):
+                if running[l] != 0:
+                    ramp_step[l] = ramp_step[l] + 1
+                    if bad[l] != 0:
+                        status[l] = DIVERGED
+                        running[l] = 0
+                        n_running = n_running - 1
+            x.ramp_step[g] = ramp_step
+            x.status[g] = status
+            maybe_switch_ep(m, p, x, g, running)
+            if x.step[g] % r.every == 0:
+                frame = x.step[g] / r.every
+                if frame < r.n_frames:
+                    record_frame(m, x, r, g, frame, running, n_running)
+
+    @kernel
+    def accelerations(m: ModelArrays, p: LaneParams, x: LaneState, s: LaneScratch):
+        """s.qdd at the current state and rest lengths (no time step)."""
+        g = wp.tid()
+        simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, s)
+
+    return SimpleNamespace(start=start, simulate=simulate, accelerations=accelerations)
