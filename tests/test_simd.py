@@ -1,0 +1,172 @@
+"""The CPU SIMD fast path (kernels/lanes.py, simd.py, simd_step.py; warp_ep/simd.py) is the
+same physics as the scalar reference path: accelerations, trajectories, EP schedule, status."""
+
+import numpy as np
+import pytest
+
+from warp_ep import plan
+from warp_ep.batch import DIVERGED, Batch, Ground, forward_dynamics, rest_lengths, simulate
+from warp_ep.bench import bench_batch
+from warp_ep.errors import InputError
+from warp_ep.models import get_model
+from warp_ep.simd import forward_dynamics_simd, from_lanes, to_lanes
+
+HUMANOID = get_model("humanoid")
+ARM = get_model("arm3")
+
+
+def random_states(model, M, seed):
+    rng = np.random.default_rng(seed)
+    q = model.q_initial + 0.3 * rng.standard_normal((M, model.n_dof))
+    qd = 0.5 * rng.standard_normal((M, model.n_dof))
+    K = rng.uniform(0.5, 2.0, (M, model.n_springs)) * model.spring_stiffness
+    B = rng.uniform(0.5, 2.0, (M, model.n_springs)) * model.spring_damping
+    rest = rest_lengths(model, q + 0.1, K)
+    return q, qd, rest, K, B
+
+
+def test_lane_layout_round_trip_pads_with_a_real_instance():
+    a = np.arange(13 * 2 * 3, dtype=np.float32).reshape(13, 2, 3)
+    lanes = to_lanes(a, 8)
+    assert lanes.shape == (2, 2, 3, 8)
+    assert np.array_equal(lanes[1, ..., 5], a[0])  # lane 5 of group 1 is padding: instance 0
+    assert np.array_equal(from_lanes(lanes, 13), a)
+
+
+def test_lane_sincos_matches_libm():
+    import warp as wp
+
+    from warp_ep import simulator as sim
+    from warp_ep.kernels import get_simd_kernels
+
+    L = get_simd_kernels(8).lanes
+    sim.warp()
+
+    @wp.kernel(enable_backward=False)
+    def sincos_kernel(x: wp.array(dtype=L.lane), s: wp.array(dtype=L.lane),
+                      c: wp.array(dtype=L.lane)):
+        i = wp.tid()
+        sn, cs = L.sincos(x[i])
+        s[i] = sn
+        c[i] = cs
+
+    x = np.linspace(-20.0, 20.0, 8 * 512).astype(np.float32).reshape(-1, 8)
+    s = wp.zeros(len(x), dtype=L.lane)
+    c = wp.zeros(len(x), dtype=L.lane)
+    wp.launch(sincos_kernel, len(x), [wp.array(x, dtype=L.lane), s, c])
+    x64 = x.astype(np.float64)
+    assert np.abs(s.numpy() - np.sin(x64)).max() < 5e-7
+    assert np.abs(c.numpy() - np.cos(x64)).max() < 5e-7
+
+
+@pytest.mark.parametrize("model, spring_mode", [(HUMANOID, "muscle"), (ARM, "muscle"),
+                                                (ARM, "joint")])
+def test_lane_accelerations_match_the_scalar_aba(model, spring_mode):
+    """qdd of random states (springs, gravity, velocity terms): the SIMD path's float32 error
+    against the float64 scalar ABA is that of the float32 scalar ABA."""
+    M = 13  # not a multiple of the lane width
+    q, qd, rest, K, B = random_states(model, M, seed=2)
+    if spring_mode == "joint":
+        rest = q[:, model.spring_dof] + 0.1
+    ref = forward_dynamics(model, q, qd, rest, K, B, spring_mode=spring_mode,
+                           precision="float64")
+    scalar32 = forward_dynamics(model, q, qd, rest, K, B, spring_mode=spring_mode,
+                                precision="float32")
+    lanes = forward_dynamics_simd(model, q, qd, rest, K, B, spring_mode=spring_mode)
+    assert np.abs(ref).max() > 10.0
+    float32_error = np.abs(scalar32 - ref).max()
+    assert np.abs(lanes - ref).max() <= 4 * float32_error + 1e-4 * np.abs(ref).max()
+
+
+def test_simd_trajectory_matches_the_scalar_paths_over_one_second():
+    """The bench start (random EPs, ramping springs), 13 humanoids (not a multiple of 8): q
+    against the scalar float64 path, everything else against the scalar float32 path."""
+    batch = bench_batch(HUMANOID, 13, seed=3)
+    ref64 = simulate(batch, duration=1.0, record_every=50, precision="float64", kernel="scalar")
+    ref32 = simulate(batch, duration=1.0, record_every=50, kernel="scalar")
+    fast = simulate(batch, duration=1.0, record_every=50, kernel="simd")
+    assert np.abs(ref64.q[:, -1] - ref64.q[:, 0]).max() > 0.5  # the bodies really moved
+    assert fast.q.shape == ref32.q.shape and np.isfinite(fast.q).all()
+    assert np.abs(fast.q - ref64.q).max() < 2e-4
+    assert np.abs(fast.qd - ref64.qd).max() < 2e-2
+    assert np.abs(fast.hand - ref32.hand).max() < 1e-4
+    assert np.abs(fast.energy - ref32.energy).max() < 1e-5 * np.abs(ref32.energy).max()
+    assert np.array_equal(fast.status, ref32.status)
+    assert np.array_equal(fast.ep_start_step, ref32.ep_start_step)
+
+
+def test_simd_ep_schedule_switches_like_the_scalar_path():
+    """Two EPs per arm reach, switched once ||q - q_EP|| < tol, with per-instance T and tol:
+    the same switch steps and settled flags as the scalar path."""
+    rng = np.random.default_rng(5)
+    N = 11
+    targets = np.column_stack([rng.uniform(0.3, 0.55, N), rng.uniform(-0.4, 0.1, N)])
+    ep1 = plan.minimum_energy_posture(ARM, targets).q
+    ep0 = 0.5 * (ep1 + ARM.q_initial)
+    batch = Batch.build(ARM, np.stack([ep0, ep1], axis=1), ramp_steps=rng.integers(50, 300, N),
+                        switch_tol=rng.uniform(0.05, 0.2, N),
+                        stiffness=rng.uniform(5e3, 2e4, (N, 3)))
+    ref = simulate(batch, duration=1.5, record_every=10, kernel="scalar")
+    fast = simulate(batch, duration=1.5, record_every=10, kernel="simd")
+    assert (ref.ep_start_step[:, 1] > 0).sum() >= N // 2  # the second EP was reached
+    assert np.abs(fast.ep_start_step - ref.ep_start_step).max() <= 1
+    assert np.array_equal(fast.status, ref.status)
+    assert np.abs(fast.q - ref.q).max() < 1e-3
+
+
+def test_a_diverging_lane_stops_alone():
+    """Instance 3 (stiffness 1e9 N/m, far beyond dt = 1 ms stability) diverges: it is flagged,
+    its later frames are NaN, and the other instances of its group and of the others are
+    bitwise those of the same batch without it."""
+    N = 12
+    batch = bench_batch(ARM, N, seed=1)
+    K = batch.stiffness.copy()
+    K[3] = 1e9
+    bad = Batch.build(ARM, batch.ep_q, stiffness=K, ramp_steps=batch.ramp_steps)
+    good = bad.select(np.r_[0:3, 4:N])
+    run_bad = simulate(bad, duration=0.3, record_every=5, kernel="simd")
+    run_good = simulate(good, duration=0.3, record_every=5, kernel="simd")
+    assert run_bad.status[3] == DIVERGED
+    assert (run_bad.status[np.r_[0:3, 4:N]] != DIVERGED).all()
+    assert np.isnan(run_bad.q[3, -1]).all() and np.isfinite(run_bad.q[3, 0]).all()
+    others = np.r_[0:3, 4:N]
+    for name in ("q", "qd", "hand", "energy"):
+        assert np.array_equal(getattr(run_bad, name)[others], getattr(run_good, name)), name
+    scalar = simulate(bad, duration=0.3, record_every=5, kernel="scalar")
+    assert scalar.status[3] == DIVERGED
+    assert np.array_equal(np.isnan(scalar.q), np.isnan(run_bad.q))  # stopped at the same frame
+
+
+@pytest.mark.parametrize("N", [1, 7, 9])
+def test_batch_sizes_not_a_multiple_of_the_width(N):
+    """Each instance's result does not depend on the batch it runs in (padding is never
+    written out, lanes never mix)."""
+    full = bench_batch(HUMANOID, 16, seed=4)
+    ref = simulate(full, duration=0.05, record_every=10, kernel="simd")
+    part = simulate(full.select(slice(0, N)), duration=0.05, record_every=10, kernel="simd")
+    assert part.q.shape[0] == N
+    assert np.array_equal(part.q, ref.q[:N])
+    assert np.array_equal(part.energy, ref.energy[:N])
+
+
+def test_two_workers_give_the_one_process_result():
+    batch = bench_batch(ARM, 21, seed=6)
+    one = simulate(batch, duration=0.1, record_every=10, kernel="simd")
+    two = simulate(batch, duration=0.1, record_every=10, kernel="simd", workers=2)
+    assert np.array_equal(one.q, two.q)
+
+
+def test_kernel_choice_and_errors():
+    batch = bench_batch(ARM, 3)
+    with pytest.raises(InputError, match="kernel"):
+        simulate(batch, duration=0.01, kernel="vector")
+    with pytest.raises(InputError, match="integrator='rk4'"):
+        simulate(batch, duration=0.01, kernel="simd", integrator="rk4")
+    with pytest.raises(InputError, match="precision='float64'"):
+        simulate(batch, duration=0.01, kernel="simd", precision="float64")
+    with pytest.raises(InputError, match="ground contact"):
+        simulate(batch, duration=0.01, kernel="simd", ground=Ground())
+    # "auto" falls back to the scalar kernel where the SIMD path does not apply
+    auto = simulate(batch, duration=0.01, integrator="rk4", record_every=5)
+    scalar = simulate(batch, duration=0.01, integrator="rk4", record_every=5, kernel="scalar")
+    assert np.array_equal(auto.q, scalar.q)
