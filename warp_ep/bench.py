@@ -9,6 +9,8 @@ With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` 
 (:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
 against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
 rollout records the state of every step; warp_ep records only the final frame here.
+``kernel`` picks the CPU kernel (``auto``: the SIMD fast path of :mod:`warp_ep.simd` where it
+applies, e.g. the fixed-base humanoid in float32 with Euler; else the scalar kernel).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 
 from .batch import Batch, simulate
 from .models import get_model
+from .simd import choose_kernel
 
 
 def bench_batch(model, batch: int, seed: int = 0) -> Batch:
@@ -40,25 +43,28 @@ def bench_ground(model):
 
 
 def _timed_run(args) -> float:
-    model_name, batch_slice, steps, dt, precision, integrator, device = args
+    model_name, batch_slice, steps, dt, precision, integrator, device, kernel = args
     model = get_model(model_name)
     batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
     t0 = time.perf_counter()
     simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
-             integrator=integrator, device=device, ground=bench_ground(model))
+             integrator=integrator, device=device, ground=bench_ground(model), kernel=kernel)
     return time.perf_counter() - t0
 
 
 def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *,
                device: str = "cpu", workers: int = 1, precision: str = "float32",
                integrator: str = "euler", dt: float = 1e-3, repeats: int = 3,
-               vs_mujoco: bool = False) -> dict:
-    """One benchmark case as a JSON-ready dict."""
+               vs_mujoco: bool = False, kernel: str = "auto") -> dict:
+    """One benchmark case as a JSON-ready dict; ``kernel`` as in :func:`warp_ep.batch.simulate`
+    (the result names the kernel that ran)."""
     model = get_model(model_name)
+    kernel = choose_kernel(kernel, bench_batch(model, 1), integrator=integrator, device=device,
+                           precision=precision, ground=bench_ground(model))
     if workers > 1 and device == "cpu":
         bounds = np.linspace(0, batch, workers + 1).astype(int)
         jobs = [(model_name, (int(bounds[k]), int(bounds[k + 1])), steps, dt, precision,
-                 integrator, device) for k in range(workers)]
+                 integrator, device, kernel) for k in range(workers)]
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             list(pool.map(_timed_run, [(*j[:2], 10, *j[3:]) for j in jobs]))  # warm up
@@ -68,13 +74,14 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
                 list(pool.map(_timed_run, jobs))
                 times.append(time.perf_counter() - t0)
     else:
-        job = (model_name, (0, batch), steps, dt, precision, integrator, device)
+        job = (model_name, (0, batch), steps, dt, precision, integrator, device, kernel)
         _timed_run((*job[:2], 10, *job[3:]))  # compile and warm up
         times = [_timed_run(job) for _ in range(repeats)]
     elapsed = statistics.median(times)
     result = {"model": model_name, "device": device, "batch": batch, "steps": steps,
               "contacts": bench_ground(model) is not None,
-              "workers": workers, "precision": precision, "integrator": integrator, "dt": dt,
+              "workers": workers, "precision": precision, "integrator": integrator,
+              "kernel": kernel, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
     if vs_mujoco:
         mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
@@ -98,14 +105,14 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
 
 
 def run_bench(models, batches, steps, *, device, workers, precision, integrator, vs_mujoco,
-              repeats, echo=print) -> list[dict]:
+              repeats, kernel="auto", echo=print) -> list[dict]:
     results = []
     for model_name in models:
         for batch in batches:
             for w in workers:
                 res = bench_case(model_name, batch, steps, device=device, workers=w,
                                  precision=precision, integrator=integrator, repeats=repeats,
-                                 vs_mujoco=vs_mujoco)
+                                 vs_mujoco=vs_mujoco, kernel=kernel)
                 echo(json.dumps(res))
                 results.append(res)
     return results

@@ -375,18 +375,23 @@ def export_mjcf(model_name, out, dt, integrator):
 @click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32")
 @click.option("--integrator", type=click.Choice(["euler", "rk4"]), default="euler")
 @click.option("--repeats", type=int, default=3, show_default=True)
+@click.option("--kernel", type=click.Choice(["auto", "scalar", "simd"]), default="auto",
+              show_default=True,
+              help="CPU kernel: scalar (one instance per thread), simd (8 instances per thread "
+                   "in SIMD lanes; float32, euler, no contacts), auto (simd where it applies)")
 @click.option("--vs-mujoco", is_flag=True,
               help="also time MuJoCo on the exported MJCF (mujoco.rollout on cpu, "
                    "MuJoCo Warp on cuda)")
 @click.option("--json", "as_json", is_flag=True, help="(output is always one JSON object per line)")
-def bench(models, batches, steps, device, workers, precision, integrator, repeats, vs_mujoco,
-          as_json):
+def bench(models, batches, steps, device, workers, precision, integrator, repeats, kernel,
+          vs_mujoco, as_json):
     """Instance-steps per second, one JSON line per case."""
     from .bench import run_bench
 
     try:
         run_bench(models, batches, steps, device=device, workers=workers, precision=precision,
-                  integrator=integrator, vs_mujoco=vs_mujoco, repeats=repeats, echo=click.echo)
+                  integrator=integrator, vs_mujoco=vs_mujoco, repeats=repeats, kernel=kernel,
+                  echo=click.echo)
     except WarpEPError as err:
         _fail(err)
 
