@@ -103,6 +103,11 @@ def make_lanes(width: int) -> SimpleNamespace:
         return mul(a[0], b[0]) + mul(a[1], b[1]) + mul(a[2], b[2])
 
     @wp.func
+    def dot3_const(n: vec3, x: lane3):
+        """n . x for a vector n shared by all lanes."""
+        return x[0] * n[0] + x[1] * n[1] + x[2] * n[2]
+
+    @wp.func
     def cross3(a: lane3, b: lane3):
         return v3(mul(a[1], b[2]) - mul(a[2], b[1]),
                   mul(a[2], b[0]) - mul(a[0], b[2]),
@@ -264,7 +269,8 @@ def make_lanes(width: int) -> SimpleNamespace:
     return SimpleNamespace(
         width=W, lane=lane, ilane=ilane, lane3=lane3, lane33=lane33, lane_inertia=lane_inertia,
         vec3=vec3, mat33=mat33, mul=mul, sqrt=sqrt, sincos=sincos, v3=v3, broadcast3=broadcast3,
-        scale3=scale3, dot3=dot3, cross3=cross3, identity33=identity33, broadcast33=broadcast33,
+        scale3=scale3, dot3=dot3, dot3_const=dot3_const, cross3=cross3, identity33=identity33,
+        broadcast33=broadcast33,
         rotate=rotate, rotate_const=rotate_const, matmul33=matmul33,
         matmul33_const=matmul33_const, axis_angle=axis_angle, cross_motion=cross_motion,
         cross_force=cross_force, point_velocity=point_velocity, sym_apply=sym_apply,

@@ -3,11 +3,12 @@
 The physics is that of the scalar kernel (kinematics.py, springs.py, dynamics.py, step.py),
 written once more over the lane algebra of lanes.py: Warp vectors cannot hold vectors, so the
 scalar kernel's vec3 / mat66 code cannot be instantiated with a lane as its scalar, and a
-source-to-source generator would be larger than this file. Kept to the subset the benchmark and
+source-to-source generator would be larger than this file. Kept to the subset the benchmarks and
 plain reaches use: float32, semi-implicit Euler, revolute and prismatic joints, muscle or joint
-springs, the Eq. 8 ramp and the ||q - q_EP|| < tol EP schedule, per-lane divergence; no
-contacts, gait rule, pushes, hold times or free cylinder (warp_ep/simd.py checks this and the
-tests in tests/test_simd.py hold it to the scalar path).
+springs, ground contact with stiction (simd_contacts.py), the Eq. 8 ramp and the
+||q - q_EP|| < tol EP schedule, per-lane divergence and falls; no gait rule, pushes, hold
+times, cyclic schedules or free cylinder (warp_ep/simd.py checks this, and tests/test_simd.py
+holds every part to the scalar path).
 
 Per step, with the same equations as the scalar kernel (see those files for their derivation):
 forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
@@ -26,6 +27,8 @@ instance-major layout and pads the last group with copies of a real instance, ne
 from types import SimpleNamespace
 
 import warp as wp
+
+from .simd_contacts import make_simd_contacts
 
 
 def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
@@ -72,6 +75,8 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         spring_mode: int
         dt: f32
         max_speed: f32
+        fall_body: int  # body whose origin height decides FALLEN (-1: never)
+        fall_height: f32
 
     @wp.struct
     class LaneState:
@@ -95,6 +100,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         q: wp.array3d(dtype=lane)  # [group, frame, dof]
         qd: wp.array3d(dtype=lane)
         rest: wp.array3d(dtype=lane)  # [group, frame, spring]: energy is formed from it later
+        contact_force: wp.array3d(dtype=lane)  # [group, frame, sphere] normal force, N
 
     # ---- kinematics, velocities, springs, ABA --------------------------------------------------
     @wp.func
@@ -130,6 +136,9 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         if body < 0:
             return L.broadcast3(point)
         return s.pos[g, body] + L.rotate_const(s.rot[g, body], point)
+
+    contacts = make_simd_contacts(L, ModelArrays, LaneScratch, world_point)
+    LaneContact = contacts.LaneContact
 
     @wp.func
     def body_velocities(m: ModelArrays, g: int, qd: wp.array2d(dtype=lane), s: LaneScratch):
@@ -245,12 +254,14 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
     @wp.func
     def forward_dynamics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
                          qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane),
-                         s: LaneScratch):
+                         c: LaneContact, update_contacts: int, s: LaneScratch):
+        """dynamics.forward_dynamics over lanes; ``update_contacts`` moves the anchors."""
         forward_kinematics(m, p, g, q, s)
         body_velocities(m, g, qd, s)
         apply_springs(m, p, g, q, qd, rest, s)
+        contacts.apply_contacts(m, g, c, update_contacts, s)
         articulated_body(m, g, s)
 
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
-                           LaneRecorder=LaneRecorder, forward_dynamics=forward_dynamics,
-                           module=module)
+                           LaneRecorder=LaneRecorder, LaneContact=LaneContact,
+                           forward_dynamics=forward_dynamics, module=module)

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .step import DIVERGED, RUNNING
+from .step import DIVERGED, FALLEN, RUNNING
 
 
 def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace):
@@ -23,6 +23,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     ModelArrays = st.ModelArrays
     LaneParams, LaneState = simd.LaneParams, simd.LaneState
     LaneRecorder, LaneScratch = simd.LaneRecorder, simd.LaneScratch
+    LaneContact = simd.LaneContact
 
     def kernel(f):
         return wp.kernel(f, enable_backward=False, module=simd.module)
@@ -107,10 +108,28 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         x.ramp_step[g] = ramp_step
 
     @wp.func
-    def record_frame(m: ModelArrays, x: LaneState, r: LaneRecorder, g: int, frame: int,
-                     running: ilane, n_running: int):
-        """q, qd and rest lengths of the running lanes (the stopped lanes' frames stay NaN)."""
+    def fallen_lanes(p: LaneParams, s: LaneScratch, g: int):
+        """1 in the lanes whose body fall_body has its origin below fall_height."""
+        fallen = ilane()
+        if p.fall_body >= 0:
+            height = s.pos[g, p.fall_body][2]
+            for l in range(W):
+                if height[l] < p.fall_height:
+                    fallen[l] = 1
+        return fallen
+
+    @wp.func
+    def record_frame(m: ModelArrays, x: LaneState, c: LaneContact, r: LaneRecorder, g: int,
+                     frame: int, running: ilane, n_running: int):
+        """q, qd, rest lengths and contact forces of the running lanes (the stopped lanes'
+        frames stay NaN)."""
         nan = lane(wp.nan)
+        if c.enabled != 0:
+            for k in range(m.n_contacts):
+                force = c.normal_force[g, k]
+                if n_running < W:
+                    force = keep_stopped(force, nan, running)
+                r.contact_force[g, frame, k] = force
         for j in range(m.n_dof):
             q = x.q[g, j]
             qd = x.qd[g, j]
@@ -137,25 +156,25 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return running, n_running
 
     @kernel
-    def start(m: ModelArrays, p: LaneParams, x: LaneState, r: LaneRecorder):
+    def start(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder):
         """Every lane takes its first EP; frame 0."""
         g = wp.tid()
         for l in range(W):
             set_ep(m, p, x, g, l, 0)
         update_rest_lengths(m, x, g)
         running, n_running = running_lanes(x, g)
-        record_frame(m, x, r, g, 0, running, n_running)
+        record_frame(m, x, c, r, g, 0, running, n_running)
 
     @kernel
-    def simulate(m: ModelArrays, p: LaneParams, x: LaneState, r: LaneRecorder, s: LaneScratch,
-                 num_steps: int):
+    def simulate(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder,
+                 s: LaneScratch, num_steps: int):
         g = wp.tid()
         for _k in range(num_steps):
             running, n_running = running_lanes(x, g)
             if n_running == 0:
                 return
             update_rest_lengths(m, x, g)
-            simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, s)
+            simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 1, s)
             for j in range(m.n_dof):  # semi-implicit Euler, stopped lanes kept as they were
                 qd_old = x.qd[g, j]
                 q_old = x.q[g, j]
@@ -169,12 +188,15 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             x.step[g] = x.step[g] + 1
             ramp_step = x.ramp_step[g]
             bad = diverged_lanes(m, p, x, g)
+            fallen = fallen_lanes(p, s, g)
             status = x.status[g]
             for l in range(W):
                 if running[l] != 0:
                     ramp_step[l] = ramp_step[l] + 1
-                    if bad[l] != 0:
+                    if bad[l] != 0 or fallen[l] != 0:
                         status[l] = DIVERGED
+                        if bad[l] == 0:
+                            status[l] = FALLEN
                         running[l] = 0
                         n_running = n_running - 1
             x.ramp_step[g] = ramp_step
@@ -183,12 +205,13 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             if x.step[g] % r.every == 0:
                 frame = x.step[g] / r.every
                 if frame < r.n_frames:
-                    record_frame(m, x, r, g, frame, running, n_running)
+                    record_frame(m, x, c, r, g, frame, running, n_running)
 
     @kernel
-    def accelerations(m: ModelArrays, p: LaneParams, x: LaneState, s: LaneScratch):
-        """s.qdd at the current state and rest lengths (no time step)."""
+    def accelerations(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact,
+                      s: LaneScratch):
+        """s.qdd at the current state and rest lengths (no time step, anchors kept)."""
         g = wp.tid()
-        simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, s)
+        simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
 
     return SimpleNamespace(start=start, simulate=simulate, accelerations=accelerations)

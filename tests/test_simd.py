@@ -1,6 +1,8 @@
 """The CPU SIMD fast path (kernels/lanes.py, simd.py, simd_step.py; warp_ep/simd.py) is the
 same physics as the scalar reference path: accelerations, trajectories, EP schedule, status."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -164,9 +166,72 @@ def test_kernel_choice_and_errors():
         simulate(batch, duration=0.01, kernel="simd", integrator="rk4")
     with pytest.raises(InputError, match="precision='float64'"):
         simulate(batch, duration=0.01, kernel="simd", precision="float64")
-    with pytest.raises(InputError, match="ground contact"):
-        simulate(batch, duration=0.01, kernel="simd", ground=Ground())
+    cyclic = replace(batch, cycle_start=np.zeros(3, dtype=int))
+    with pytest.raises(InputError, match="cyclic EP schedule"):
+        simulate(cyclic, duration=0.01, kernel="simd")
     # "auto" falls back to the scalar kernel where the SIMD path does not apply
     auto = simulate(batch, duration=0.01, integrator="rk4", record_every=5)
     scalar = simulate(batch, duration=0.01, integrator="rk4", record_every=5, kernel="scalar")
     assert np.array_equal(auto.q, scalar.q)
+
+
+WALKER = get_model("humanoid-walk")
+
+
+def test_lane_ground_contact_accelerations_match_the_scalar_kernel():
+    """Planar base, feet pressed up to 5 cm into the floor: Hunt-Crossley normal forces and
+    cone-clipped stiction forces in the lane ABA as in the scalar one."""
+    rng = np.random.default_rng(0)
+    M = 13
+    q, qd, rest, K, B = random_states(WALKER, M, seed=7)
+    q[:, 1] = rng.uniform(-0.05, 0.0, M)  # slide z of the base
+    ground = Ground()
+    ref = forward_dynamics(WALKER, q, qd, rest, K, B, precision="float64", ground=ground)
+    free = forward_dynamics(WALKER, q, qd, rest, K, B, precision="float64")
+    scalar32 = forward_dynamics(WALKER, q, qd, rest, K, B, precision="float32", ground=ground)
+    lanes = forward_dynamics_simd(WALKER, q, qd, rest, K, B, ground=ground)
+    assert np.abs(ref - free).max() > 1e3  # the contacts matter
+    float32_error = np.abs(scalar32 - ref).max()
+    assert np.abs(lanes - ref).max() <= 4 * float32_error + 1e-5 * np.abs(ref).max()
+
+
+def test_walker_standing_on_the_ground_matches_the_scalar_path():
+    """The walker dropped onto its feet with its start posture as EP, 0.5 s: touchdown,
+    stiction anchors and the contact forces against the scalar float64 path. The impact is
+    sensitive to rounding (a toe touches a step earlier or later), so the SIMD path's error is
+    held to the scalar float32 path's (both about 3e-3 rad at the impact), and the settled
+    stance to 1e-3."""
+    N = 9
+    q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
+    q0[:, 2:] += np.random.default_rng(1).normal(scale=0.01, size=(N, WALKER.n_dof - 2))
+    batch = Batch.build(WALKER, q0, q_initial=q0, ramp_steps=100)
+    run = dict(duration=0.5, record_every=25, ground=Ground(), fall_body="pelvis",
+               fall_height=0.3)
+    ref = simulate(batch, precision="float64", kernel="scalar", **run)
+    fast = simulate(batch, kernel="simd", **run)
+    scalar32 = simulate(batch, kernel="scalar", **run)
+    assert np.nanmin(ref.contact_force[:, -1]) >= 0 and ref.contact_force[:, -1].sum() > 100
+    assert np.abs(fast.q - ref.q).max() <= 2 * np.abs(scalar32.q - ref.q).max() + 1e-4
+    assert np.abs(fast.q[:, -1] - ref.q[:, -1]).max() < 1e-3
+    assert np.abs(fast.contact_force[:, -1].sum(axis=1)
+                  - ref.contact_force[:, -1].sum(axis=1)).max() < 0.05 * ref.contact_force[
+                      :, -1].sum(axis=1).min()
+    assert np.array_equal(fast.status, ref.status)
+
+
+def test_falls_are_flagged_per_lane():
+    """No ground: the walker falls freely. Instances 0-4 start 0.5 m higher, so in 0.1 s only
+    instances 5-9 drop their pelvis 1 cm (after about 45 ms) and are flagged FALLEN, at the
+    same frame as in the scalar path; the lanes beside them run on."""
+    N = 10
+    q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
+    q0[:5, 1] = 0.5  # base slide z
+    batch = Batch.build(WALKER, q0, q_initial=q0)
+    hip = WALKER.meta["hip_height_m"]
+    run = dict(duration=0.1, record_every=5, fall_body="pelvis", fall_height=hip - 0.01)
+    ref = simulate(batch, kernel="scalar", **run)
+    fast = simulate(batch, kernel="simd", **run)
+    assert (fast.status[5:] == 3).all() and (fast.status[:5] == 0).all()
+    assert np.array_equal(fast.status, ref.status)
+    assert np.array_equal(np.isnan(fast.q), np.isnan(ref.q))
+    assert np.abs(fast.q[:5] - ref.q[:5]).max() < 1e-4

@@ -249,8 +249,9 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
     the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
     and that stands on ``table`` (a plane like ``ground``; None: it falls freely).
     ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
-    8 instances per thread in SIMD lanes: float32, euler, no contacts, gait, pushes, hold
-    times or cylinder; :mod:`warp_ep.simd`) or "auto" (simd where it applies)."""
+    8 instances per thread in SIMD lanes: float32, euler, ground contact, no gait rule,
+    pushes, hold times, cyclic schedules or cylinder; :mod:`warp_ep.simd`) or "auto" (simd
+    where it applies)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     kernel = choose_kernel(kernel, batch, integrator=integrator, device=device,
@@ -314,7 +315,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     if kernel == "simd":
         return _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
                                 record_every=record_every, max_speed=max_speed,
-                                settle_speed=settle_speed, launch_steps=launch_steps)
+                                settle_speed=settle_speed, launch_steps=launch_steps,
+                                ground=ground, fall_body=fall_body, fall_height=fall_height)
 
     def arr(values, dtype=T.scalar):  # per-instance arrays, in the device's layout
         return sim.instance_array(values, dtype, device)
@@ -411,10 +413,11 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
 
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
-                     settle_speed, launch_steps) -> Trajectory:
+                     settle_speed, launch_steps, ground, fall_body, fall_height) -> Trajectory:
     """_simulate_one's result computed by the SIMD fast path (warp_ep/simd.py)."""
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
-                        max_speed=max_speed, launch_steps=launch_steps)
+                        max_speed=max_speed, launch_steps=launch_steps, ground=ground,
+                        fall_body=fall_body, fall_height=fall_height)
     N, n_frames = len(batch), out["q"].shape[1]
     model = batch.model
     status = out["status"].astype(np.int8)
@@ -430,7 +433,7 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
     return Trajectory(
         model_name=model.name, dt=dt, record_every=int(record_every),
         t=np.arange(n_frames) * dt * record_every, q=out["q"], qd=out["qd"], hand=out["hand"],
-        energy=out["energy"], contact_force=nan(model.n_contacts), object_pose=nan(7),
+        energy=out["energy"], contact_force=out["contact_force"], object_pose=nan(7),
         object_velocity=nan(6), object_force=nan(0), hand_force=nan(3),
         table_force=np.full((N, n_frames), np.nan, dtype=np.float32), status=status,
         ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
@@ -470,9 +473,11 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
 
 
 def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
-                     device: str = "cpu", precision: str = "float64") -> np.ndarray:
+                     device: str = "cpu", precision: str = "float64",
+                     ground: Ground | None = None) -> np.ndarray:
     """Joint accelerations (M, n) of the states (q, qd) (M, n) with spring rest lengths, K and B
-    (M, S): paper Eq. 7 solved by the ABA kernel, without a time step."""
+    (M, S): paper Eq. 7 solved by the ABA kernel, without a time step. With ``ground`` the
+    contact spheres touch it (stiction anchors at the world origin, not moved)."""
     wp, K = sim.warp(), sim.kernels(precision)
     T = K.types
     q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -486,7 +491,8 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     p = K.step.Params()
     p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
     p.spring_mode = SPRING_MODES[spring_mode]
-    p.contact = sim.contact_params(precision, None, M, model.n_contacts, device)
+    p.contact = sim.contact_params(precision, ground, M, model.n_contacts, device, None,
+                                   None if ground is None else ground.sphere_scale(model))
     p.gait = gait_struct(None, precision, device)
     x = K.step.State()
     x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))

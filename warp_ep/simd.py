@@ -2,7 +2,8 @@
 
 ``simulate(batch, kernel=...)`` picks the kernel: ``"scalar"`` (one instance per Warp thread,
 every feature), ``"simd"`` (W = 8 instances per thread in SIMD lanes; float32, semi-implicit
-Euler, CPU, no contacts / gait / pushes / hold times / cylinder) or ``"auto"`` (``"simd"``
+Euler, CPU, ground contact and fall detection, but no gait rule / pushes / hold times / cyclic
+schedules / cylinder) or ``"auto"`` (``"simd"``
 where :func:`unsupported_reason` finds nothing against it, else ``"scalar"``).
 
 Layout: the kernels index lane arrays ``[group, ...]``, each element one number of W
@@ -37,8 +38,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
         (device != "cpu", f"device={device!r} (the SIMD path is for the CPU)"),
         (precision != "float32", f"precision={precision!r} (the SIMD path is float32)"),
         (integrator != "euler", f"integrator={integrator!r} (the SIMD path is semi-implicit Euler)"),
-        (ground is not None, "ground contact"),
-        (fall_body is not None, "fall detection (fall_body)"),
         (cylinder is not None, "a free cylinder"),
         (batch.gait is not None, "a gait rule"),
         ((gait["ep_hold_steps"] > 0).any(), "EP hold times"),
@@ -78,11 +77,13 @@ def to_lanes(values, width: int, dtype=np.float32) -> np.ndarray:
 def from_lanes(values, n: int) -> np.ndarray:
     """(G, ..., W) -> (N, ...): the inverse of :func:`to_lanes`, padding dropped."""
     values = np.moveaxis(np.asarray(values), -1, 1)
-    return values.reshape(-1, *values.shape[2:])[:n]
+    return values.reshape(values.shape[0] * values.shape[1], *values.shape[2:])[:n]
 
 
 def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every: int,
-                  max_speed: float, width: int | None = None, launch_steps=None) -> dict:
+                  max_speed: float, ground=None, fall_body: str | None = None,
+                  fall_height: float = 0.0, width: int | None = None,
+                  launch_steps=None) -> dict:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
     q, qd, hand, energy (N, F, ...), status, ep_index, ramp_step, ep_start_step.
     ``width`` None: the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets it)."""
@@ -112,6 +113,9 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     p.switch_tol = lanes(batch.switch_tol)
     p.spring_mode = {"muscle": 0, "joint": 1}[batch.spring_mode]
     p.dt, p.max_speed = wp.float32(dt), wp.float32(max_speed)
+    p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
+    p.fall_height = wp.float32(fall_height)
+    c = lane_contact(K, ground, model, N)
 
     x = S_.LaneState()
     x.q, x.qd = lanes(batch.q_initial), lanes(batch.qd_initial)
@@ -131,25 +135,49 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     nan_frames = np.full((N, n_frames, n), np.nan)
     r.q, r.qd = lanes(nan_frames), lanes(nan_frames)
     r.rest = lanes(np.full((N, n_frames, S), np.nan))
+    r.contact_force = lanes(np.full((N, n_frames, model.n_contacts), np.nan))
 
     s = _lane_scratch(K, groups, n)
 
-    sim.launch(K.step.start, groups, [m, p, x, r], "cpu")
+    sim.launch(K.step.start, groups, [m, p, x, c, r], "cpu")
     chunk = launch_steps or steps
     done = 0
     while done < steps:
         k = min(chunk, steps - done)
-        sim.launch(K.step.simulate, groups, [m, p, x, r, s, int(k)], "cpu")
+        sim.launch(K.step.simulate, groups, [m, p, x, c, r, s, int(k)], "cpu")
         done += k
 
     q, qd = from_lanes(r.q.numpy(), N), from_lanes(r.qd.numpy(), N)
     rest = from_lanes(r.rest.numpy(), N)
     energy, hand = frame_outputs(batch, q, qd, rest)
     return {"q": q, "qd": qd, "hand": hand, "energy": energy,
+            "contact_force": from_lanes(r.contact_force.numpy(), N),
             "status": from_lanes(x.status.numpy(), N), "qd_final": from_lanes(x.qd.numpy(), N),
             "ep_index": from_lanes(x.ep_index.numpy(), N),
             "ramp_step": from_lanes(x.ramp_step.numpy(), N),
             "ep_start_step": from_lanes(x.ep_start_step.numpy(), N)}
+
+
+def lane_contact(K, ground, model, N: int):
+    """The LaneContact struct of a :class:`warp_ep.batch.Ground` (None: no contact), with
+    fresh anchors for N instances (as simulator.contact_params for the scalar kernel)."""
+    wp, L = sim.warp(), K.lanes
+    c = K.simd.LaneContact()
+    c.enabled = 0 if ground is None else 1
+    normal = np.array([0.0, 0.0, 1.0]) if ground is None else np.asarray(ground.normal, float)
+    c.normal = L.vec3(*(normal / np.linalg.norm(normal)))
+    values = (0.0,) * 6 if ground is None else (
+        ground.offset, ground.stiffness, ground.damping, ground.friction,
+        ground.tangential_stiffness, ground.tangential_damping)
+    (c.offset, c.stiffness, c.damping, c.friction, c.tangential_stiffness,
+     c.tangential_damping) = (wp.float32(v) for v in values)
+    scale = np.ones(model.n_contacts) if ground is None else ground.sphere_scale(model)
+    c.sphere_scale = wp.array(np.asarray(scale, np.float32), dtype=wp.float32, device="cpu")
+    groups, n_c = -(-N // L.width), model.n_contacts
+    c.anchor = wp.zeros((groups, n_c), dtype=L.lane3, device="cpu")
+    c.anchored = wp.zeros((groups, n_c), dtype=L.ilane, device="cpu")
+    c.normal_force = wp.zeros((groups, n_c), dtype=L.lane, device="cpu")
+    return c
 
 
 def frame_outputs(batch, q, qd, rest):
@@ -185,8 +213,9 @@ def frame_outputs(batch, q, qd, rest):
 
 
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
-                          width: int = DEFAULT_WIDTH) -> np.ndarray:
-    """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path."""
+                          ground=None, width: int = DEFAULT_WIDTH) -> np.ndarray:
+    """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
+    (with ``ground``, anchors at the world origin, not moved)."""
     wp = sim.warp()
     from warp_ep.kernels import get_simd_kernels
 
@@ -211,7 +240,8 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
     x.q, x.qd, x.rest = lanes(q, (M, n)), lanes(qd, (M, n)), lanes(rest, (M, S))
     s = _lane_scratch(K, groups, n)
     sim.launch(K.step.accelerations, groups,
-               [sim.upload_model(model, "cpu", "float32"), p, x, s], "cpu")
+               [sim.upload_model(model, "cpu", "float32"), p, x,
+                lane_contact(K, ground, model, M), s], "cpu")
     return from_lanes(s.qdd.numpy(), M)
 
 

@@ -1,0 +1,122 @@
+"""Ground contact over lanes: contacts.sphere_force for W instances at once (SIMD fast path).
+
+The same law as kernels/contacts.py (see there): penetration ``delta = r - (n . c - d)``,
+Hunt-Crossley ``f_n = max(k delta^1.5 (1 - c_d n . v), 0)``, a stiction spring to the anchor
+``f_t = -k_t (p - a)_t - b_t v_t`` scaled onto the friction cone ``|f_t| <= mu f_n``, the anchor
+set at touchdown and slid along when the spring alone leaves the cone. The scalar kernel
+branches per instance; here the forces are formed in every lane and masked (``delta > 0``,
+``f_n > 0``), and the per-lane decisions on the anchors (touchdown, lift-off, sliding) are short
+loops over the W lanes.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+
+def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point):
+    W = L.width
+    f32 = wp.float32
+    lane, ilane, lane3 = L.lane, L.ilane, L.lane3
+
+    @wp.struct
+    class LaneContact:
+        enabled: int
+        normal: L.vec3  # unit ground normal
+        offset: f32  # the plane n . x = offset
+        stiffness: f32  # k, N / m^1.5
+        damping: f32  # c_d, s / m
+        friction: f32  # mu
+        tangential_stiffness: f32  # k_t, N / m
+        tangential_damping: f32  # b_t, N s / m
+        sphere_scale: wp.array(dtype=f32)  # [sphere] factor on k, k_t, b_t
+        anchor: wp.array2d(dtype=lane3)  # [group, sphere] anchored contact point
+        anchored: wp.array2d(dtype=ilane)  # 1 while the sphere touches the ground
+        normal_force: wp.array2d(dtype=lane)  # [group, sphere] last f_n, N
+
+    @wp.func
+    def select3(mask: ilane, a: lane3, b: lane3):
+        """a in the lanes where mask != 0, b elsewhere."""
+        out = b
+        for l in range(W):
+            if mask[l] != 0:
+                for c in range(3):
+                    out[c, l] = a[c, l]
+        return out
+
+    @wp.func
+    def tangent_part(n: L.vec3, x: lane3):
+        """x - (n . x) n for the ground normal n."""
+        return x - L.scale3(L.broadcast3(n), L.dot3_const(n, x))
+
+    @wp.func
+    def sphere_force(m: ModelArrays, g: int, k: int, c: LaneContact, update: int,
+                     s: LaneScratch):
+        """(f_n, world force (0 where f_n = 0), contact point) of sphere k in every lane; moves
+        the anchors if ``update``."""
+        body = m.contact_body[k]
+        centre = world_point(g, body, m.contact_point[k], s)
+        radius = m.contact_radius[k]
+        scale = c.sphere_scale[k]
+        k_t = c.tangential_stiffness * scale
+        n3 = L.broadcast3(c.normal)
+        delta = lane(radius + c.offset) - L.dot3_const(c.normal, centre)
+        depth = wp.max(delta, lane(f32(0.0)))  # delta where in contact, else 0
+        point = centre - n3 * radius
+        v = L.point_velocity(s.vel_w[g, body], s.vel_v[g, body], point)
+        approach = lane(f32(1.0)) - c.damping * L.dot3_const(c.normal, v)
+        normal_force = wp.max(L.mul(L.mul(depth, L.sqrt(depth)), approach)
+                              * (scale * c.stiffness), lane(f32(0.0)))
+        anchored = c.anchored[g, k]
+        anchor = c.anchor[g, k]
+        touching = ilane()
+        touchdown = ilane()
+        for l in range(W):
+            if delta[l] > f32(0.0):
+                touching[l] = 1
+                if anchored[l] == 0:
+                    touchdown[l] = 1
+        if update != 0:
+            anchor = select3(touchdown, point, anchor)
+            anchored = touching  # lift-off clears the anchor
+        stretch = tangent_part(c.normal, point - anchor)
+        v_t = tangent_part(c.normal, v)
+        elastic = stretch * (-k_t)
+        tangential = elastic - v_t * (scale * c.tangential_damping)
+        limit = normal_force * c.friction
+        size = L.sqrt(L.dot3(tangential, tangential))
+        e_size = L.sqrt(L.dot3(elastic, elastic))
+        on_cone = lane(f32(1.0))  # factor putting tangential on the cone
+        slide = lane()  # factor putting the anchor behind the point, on the cone
+        slides = ilane()
+        for l in range(W):
+            if size[l] > limit[l]:
+                on_cone[l] = limit[l] / size[l]
+                if e_size[l] > limit[l]:
+                    slide[l] = limit[l] / (e_size[l] * k_t)
+                    slides[l] = touching[l]
+        pushes = lane()  # 1 where f_n > 0: only those lanes get a force
+        for l in range(W):
+            if normal_force[l] > f32(0.0):
+                pushes[l] = f32(1.0)
+        force = L.scale3(L.scale3(n3, normal_force) + L.scale3(tangential, on_cone), pushes)
+        if update != 0:
+            anchor = select3(slides, point + L.scale3(elastic, slide), anchor)
+            c.anchor[g, k] = anchor
+            c.anchored[g, k] = anchored
+            c.normal_force[g, k] = L.mul(normal_force, pushes)
+        return normal_force, force, point
+
+    @wp.func
+    def apply_contacts(m: ModelArrays, g: int, c: LaneContact, update: int, s: LaneScratch):
+        """Add every contact sphere's ground force to the body's external force."""
+        if c.enabled != 0:
+            for k in range(m.n_contacts):
+                normal_force, force, point = sphere_force(m, g, k, c, update, s)
+                body = m.contact_body[k]
+                s.f_n[g, body] = s.f_n[g, body] + L.cross3(point, force)
+                s.f_f[g, body] = s.f_f[g, body] + force
+
+    return SimpleNamespace(LaneContact=LaneContact, sphere_force=sphere_force,
+                           apply_contacts=apply_contacts)
