@@ -159,7 +159,8 @@ def make_lanes(width: int) -> SimpleNamespace:
         out = lane33()
         for r in range(3):
             for c in range(3):
-                out[3 * r + c] = A[3 * r] * B[0, c] + A[3 * r + 1] * B[1, c] + A[3 * r + 2] * B[2, c]
+                out[3 * r + c] = (A[3 * r] * B[0, c] + A[3 * r + 1] * B[1, c]
+                                  + A[3 * r + 2] * B[2, c])
         return out
 
     @wp.func
@@ -247,9 +248,12 @@ def make_lanes(width: int) -> SimpleNamespace:
         cc = dot3(com, com)
         mc = com * mass
         # A: (xx, yy, zz, xy, xz, yz) of Ic + m (|c|^2 1 - c c^T)
-        I[0] = mul(RI[0], R[0]) + mul(RI[1], R[1]) + mul(RI[2], R[2]) + mass * cc - mul(mc[0], com[0])
-        I[1] = mul(RI[3], R[3]) + mul(RI[4], R[4]) + mul(RI[5], R[5]) + mass * cc - mul(mc[1], com[1])
-        I[2] = mul(RI[6], R[6]) + mul(RI[7], R[7]) + mul(RI[8], R[8]) + mass * cc - mul(mc[2], com[2])
+        I[0] = (mul(RI[0], R[0]) + mul(RI[1], R[1]) + mul(RI[2], R[2]) + mass * cc
+                - mul(mc[0], com[0]))
+        I[1] = (mul(RI[3], R[3]) + mul(RI[4], R[4]) + mul(RI[5], R[5]) + mass * cc
+                - mul(mc[1], com[1]))
+        I[2] = (mul(RI[6], R[6]) + mul(RI[7], R[7]) + mul(RI[8], R[8]) + mass * cc
+                - mul(mc[2], com[2]))
         I[3] = mul(RI[0], R[3]) + mul(RI[1], R[4]) + mul(RI[2], R[5]) - mul(mc[0], com[1])
         I[4] = mul(RI[0], R[6]) + mul(RI[1], R[7]) + mul(RI[2], R[8]) - mul(mc[0], com[2])
         I[5] = mul(RI[3], R[6]) + mul(RI[4], R[7]) + mul(RI[5], R[8]) - mul(mc[1], com[2])

@@ -313,10 +313,16 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
                          spring_mode=spring_mode, device=device, precision=precision)
     if kernel == "simd":
-        return _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
+        chunk = launch_steps or (steps if not progress else max(1, min(steps, 250)))
+        bar = _progress_bar(steps, progress, f"simulate {N} x {model.name} (simd)")
+        traj = _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
                                 record_every=record_every, max_speed=max_speed,
-                                settle_speed=settle_speed, launch_steps=launch_steps,
-                                ground=ground, fall_body=fall_body, fall_height=fall_height)
+                                settle_speed=settle_speed, launch_steps=chunk,
+                                ground=ground, fall_body=fall_body, fall_height=fall_height,
+                                on_launch=None if bar is None else bar.update)
+        if bar is not None:
+            bar.close()
+        return traj
 
     def arr(values, dtype=T.scalar):  # per-instance arrays, in the device's layout
         return sim.instance_array(values, dtype, device)
@@ -413,11 +419,12 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
 
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
-                     settle_speed, launch_steps, ground, fall_body, fall_height) -> Trajectory:
+                     settle_speed, launch_steps, ground, fall_body, fall_height,
+                     on_launch=None) -> Trajectory:
     """_simulate_one's result computed by the SIMD fast path (warp_ep/simd.py)."""
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
                         max_speed=max_speed, launch_steps=launch_steps, ground=ground,
-                        fall_body=fall_body, fall_height=fall_height)
+                        fall_body=fall_body, fall_height=fall_height, on_launch=on_launch)
     N, n_frames = len(batch), out["q"].shape[1]
     model = batch.model
     status = out["status"].astype(np.int8)

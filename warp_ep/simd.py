@@ -37,7 +37,8 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
     checks = [
         (device != "cpu", f"device={device!r} (the SIMD path is for the CPU)"),
         (precision != "float32", f"precision={precision!r} (the SIMD path is float32)"),
-        (integrator != "euler", f"integrator={integrator!r} (the SIMD path is semi-implicit Euler)"),
+        (integrator != "euler",
+         f"integrator={integrator!r} (the SIMD path is semi-implicit Euler)"),
         (cylinder is not None, "a free cylinder"),
         (batch.gait is not None, "a gait rule"),
         ((gait["ep_hold_steps"] > 0).any(), "EP hold times"),
@@ -83,10 +84,11 @@ def from_lanes(values, n: int) -> np.ndarray:
 def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every: int,
                   max_speed: float, ground=None, fall_body: str | None = None,
                   fall_height: float = 0.0, width: int | None = None,
-                  launch_steps=None) -> dict:
+                  launch_steps=None, on_launch=None) -> dict:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
-    q, qd, hand, energy (N, F, ...), status, ep_index, ramp_step, ep_start_step.
-    ``width`` None: the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets it)."""
+    q, qd, hand, energy, contact_force (N, F, ...), status, ep_index, ramp_step,
+    ep_start_step. ``width`` None: the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets
+    it); ``launch_steps`` steps per launch (None: all), ``on_launch(k)`` called after each."""
     wp = sim.warp()
     width = DEFAULT_WIDTH if width is None else width
     from warp_ep.kernels import get_simd_kernels
@@ -146,6 +148,8 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
         k = min(chunk, steps - done)
         sim.launch(K.step.simulate, groups, [m, p, x, c, r, s, int(k)], "cpu")
         done += k
+        if on_launch is not None:
+            on_launch(k)
 
     q, qd = from_lanes(r.q.numpy(), N), from_lanes(r.qd.numpy(), N)
     rest = from_lanes(r.rest.numpy(), N)
