@@ -235,3 +235,16 @@ def test_falls_are_flagged_per_lane():
     assert np.array_equal(fast.status, ref.status)
     assert np.array_equal(np.isnan(fast.q), np.isnan(ref.q))
     assert np.abs(fast.q[:5] - ref.q[:5]).max() < 1e-4
+
+
+def test_bench_names_the_kernel_that_ran():
+    from warp_ep.bench import bench_case
+
+    fast = bench_case("arm3", batch=20, steps=20, repeats=1)
+    assert fast["kernel"] == "simd" and fast["instance_steps_per_s"] > 0
+    rk4 = bench_case("arm3", batch=20, steps=20, repeats=1, integrator="rk4")
+    assert rk4["kernel"] == "scalar"
+    two = bench_case("arm3", batch=20, steps=20, repeats=1, workers=2, kernel="simd")
+    assert two["kernel"] == "simd" and two["pool_seconds"] >= two["seconds"] > 0
+    with pytest.raises(InputError, match="kernel"):
+        bench_case("arm3", batch=20, steps=20, repeats=1, kernel="gpu")

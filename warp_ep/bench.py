@@ -3,7 +3,10 @@
 Each case simulates ``batch`` instances of a model for ``steps`` steps (springs ramping to random
 EPs, no recording but the final frame), after a warm-up run that excludes kernel compilation;
 the figure is the median of ``repeats`` runs. ``workers > 1`` (CPU) uses a persistent process
-pool, each worker holding a contiguous slice of the batch, so process start-up is not timed.
+pool (every worker warmed up by its initializer), each worker holding a contiguous slice of the
+batch; a run's time is the slowest worker's ``simulate`` call, so that, as with one process,
+building the model and the batch is not timed (``pool_seconds``: the whole hand-off, for
+reference; it includes building the model in every worker, about 0.26 s for the humanoid).
 With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` (CPU) with
 ``nthread = workers``, or in MuJoCo Warp with CUDA-graph capture on a CUDA device
 (:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
@@ -66,13 +69,14 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
         jobs = [(model_name, (int(bounds[k]), int(bounds[k + 1])), steps, dt, precision,
                  integrator, device, kernel) for k in range(workers)]
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            list(pool.map(_timed_run, [(*j[:2], 10, *j[3:]) for j in jobs]))  # warm up
-            times = []
+        warm_up = (model_name, (0, 8), 10, dt, precision, integrator, device, kernel)
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_timed_run,
+                                 initargs=(warm_up,)) as pool:  # every worker compiles / loads
+            times, pool_times = [], []
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                list(pool.map(_timed_run, jobs))
-                times.append(time.perf_counter() - t0)
+                times.append(max(pool.map(_timed_run, jobs)))  # the workers run at once
+                pool_times.append(time.perf_counter() - t0)
     else:
         job = (model_name, (0, batch), steps, dt, precision, integrator, device, kernel)
         _timed_run((*job[:2], 10, *job[3:]))  # compile and warm up
@@ -83,6 +87,8 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
               "workers": workers, "precision": precision, "integrator": integrator,
               "kernel": kernel, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
+    if workers > 1 and device == "cpu":
+        result["pool_seconds"] = statistics.median(pool_times)
     if vs_mujoco:
         mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
         # with contacts, MuJoCo gets the same floor and contact spheres (its own contact model)
