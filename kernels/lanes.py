@@ -15,8 +15,13 @@ matrices whose rows are lanes:
   memory traffic and a third of the flops of the ABA's rank-one updates.
 
 Spatial vectors are pairs of lane3 (angular or moment part, linear or force part), as in
-spatial.py. Functions that have no elementwise Warp built-in for vectors (sine, cosine, square
-root) are written here: :func:`sincos` by polynomials, :func:`sqrt` as a W-long loop.
+spatial.py. Functions that have no elementwise Warp built-in for vectors are written here:
+:func:`sincos` by polynomials, :func:`sqrt` as a W-long loop, and :func:`fma` (``a b + c``
+rounded once) as a small native snippet on clang's vector extension: Warp emits every
+elementwise product and sum as its own statement, which the compiler does not contract into
+FMA instructions, and the sums of products below (dot products, rotations, inertia products)
+are most of the arithmetic (``fma`` made the humanoid step about 12 % faster,
+docs/performance.md).
 
 Everything comes from :func:`make_lanes`, called once per width.
 """
@@ -53,6 +58,22 @@ def make_lanes(width: int) -> SimpleNamespace:
     @wp.func
     def mul(a: lane, b: lane):
         return wp.cw_mul(a, b)
+
+    # the lane as a clang vector of W floats, one packed FMA instruction (vfmadd on AVX)
+    @wp.func_native(f"""
+    typedef float packed __attribute__((ext_vector_type({W})));
+    packed pa, pb, pc;
+    __builtin_memcpy(&pa, a.c, sizeof(pa));
+    __builtin_memcpy(&pb, b.c, sizeof(pb));
+    __builtin_memcpy(&pc, c.c, sizeof(pc));
+    packed r = __builtin_elementwise_fma(pa, pb, pc);
+    wp::vec_t<{W}, wp::float32> out;
+    __builtin_memcpy(out.c, &r, sizeof(r));
+    return out;
+    """)
+    def fma(a: lane, b: lane, c: lane) -> lane:
+        """a b + c elementwise, rounded once (the compiler's FMA instruction)."""
+        ...
 
     @wp.func
     def sqrt(x: lane):
@@ -100,7 +121,7 @@ def make_lanes(width: int) -> SimpleNamespace:
 
     @wp.func
     def dot3(a: lane3, b: lane3):
-        return mul(a[0], b[0]) + mul(a[1], b[1]) + mul(a[2], b[2])
+        return fma(a[2], b[2], fma(a[1], b[1], mul(a[0], b[0])))
 
     @wp.func
     def dot3_const(n: vec3, x: lane3):
@@ -133,9 +154,9 @@ def make_lanes(width: int) -> SimpleNamespace:
     @wp.func
     def rotate(R: lane33, v: lane3):
         """R v."""
-        return v3(mul(R[0], v[0]) + mul(R[1], v[1]) + mul(R[2], v[2]),
-                  mul(R[3], v[0]) + mul(R[4], v[1]) + mul(R[5], v[2]),
-                  mul(R[6], v[0]) + mul(R[7], v[1]) + mul(R[8], v[2]))
+        return v3(fma(R[2], v[2], fma(R[1], v[1], mul(R[0], v[0]))),
+                  fma(R[5], v[2], fma(R[4], v[1], mul(R[3], v[0]))),
+                  fma(R[8], v[2], fma(R[7], v[1], mul(R[6], v[0]))))
 
     @wp.func
     def rotate_const(R: lane33, v: vec3):
@@ -149,8 +170,8 @@ def make_lanes(width: int) -> SimpleNamespace:
         out = lane33()
         for r in range(3):
             for c in range(3):
-                out[3 * r + c] = (mul(A[3 * r], B[c]) + mul(A[3 * r + 1], B[3 + c])
-                                  + mul(A[3 * r + 2], B[6 + c]))
+                out[3 * r + c] = fma(A[3 * r + 2], B[6 + c],
+                                     fma(A[3 * r + 1], B[3 + c], mul(A[3 * r], B[c])))
         return out
 
     @wp.func
@@ -199,19 +220,19 @@ def make_lanes(width: int) -> SimpleNamespace:
     @wp.func
     def sym_apply(I: lane_inertia, o: int, x: lane3):
         """The symmetric 3x3 block of I at row offset o (0: A, 15: M) times x."""
-        return v3(mul(I[o], x[0]) + mul(I[o + 3], x[1]) + mul(I[o + 4], x[2]),
-                  mul(I[o + 3], x[0]) + mul(I[o + 1], x[1]) + mul(I[o + 5], x[2]),
-                  mul(I[o + 4], x[0]) + mul(I[o + 5], x[1]) + mul(I[o + 2], x[2]))
+        return v3(fma(I[o + 4], x[2], fma(I[o + 3], x[1], mul(I[o], x[0]))),
+                  fma(I[o + 5], x[2], fma(I[o + 1], x[1], mul(I[o + 3], x[0]))),
+                  fma(I[o + 2], x[2], fma(I[o + 5], x[1], mul(I[o + 4], x[0]))))
 
     @wp.func
     def inertia_apply(I: lane_inertia, w: lane3, v: lane3):
         """[[A, B], [B^T, M]] (w, v) = (A w + B v, B^T w + M v)."""
-        Bv = v3(mul(I[6], v[0]) + mul(I[7], v[1]) + mul(I[8], v[2]),
-                mul(I[9], v[0]) + mul(I[10], v[1]) + mul(I[11], v[2]),
-                mul(I[12], v[0]) + mul(I[13], v[1]) + mul(I[14], v[2]))
-        Btw = v3(mul(I[6], w[0]) + mul(I[9], w[1]) + mul(I[12], w[2]),
-                 mul(I[7], w[0]) + mul(I[10], w[1]) + mul(I[13], w[2]),
-                 mul(I[8], w[0]) + mul(I[11], w[1]) + mul(I[14], w[2]))
+        Bv = v3(fma(I[8], v[2], fma(I[7], v[1], mul(I[6], v[0]))),
+                fma(I[11], v[2], fma(I[10], v[1], mul(I[9], v[0]))),
+                fma(I[14], v[2], fma(I[13], v[1], mul(I[12], v[0]))))
+        Btw = v3(fma(I[12], w[2], fma(I[9], w[1], mul(I[6], w[0]))),
+                 fma(I[13], w[2], fma(I[10], w[1], mul(I[7], w[0]))),
+                 fma(I[14], w[2], fma(I[11], w[1], mul(I[8], w[0]))))
         return sym_apply(I, 0, w) + Bv, Btw + sym_apply(I, 15, v)
 
     @wp.func
@@ -272,7 +293,8 @@ def make_lanes(width: int) -> SimpleNamespace:
 
     return SimpleNamespace(
         width=W, lane=lane, ilane=ilane, lane3=lane3, lane33=lane33, lane_inertia=lane_inertia,
-        vec3=vec3, mat33=mat33, mul=mul, sqrt=sqrt, sincos=sincos, v3=v3, broadcast3=broadcast3,
+        vec3=vec3, mat33=mat33, mul=mul, fma=fma, sqrt=sqrt, sincos=sincos, v3=v3,
+        broadcast3=broadcast3,
         scale3=scale3, dot3=dot3, dot3_const=dot3_const, cross3=cross3, identity33=identity33,
         broadcast33=broadcast33,
         rotate=rotate, rotate_const=rotate_const, matmul33=matmul33,

@@ -248,3 +248,11 @@ def test_bench_names_the_kernel_that_ran():
     assert two["kernel"] == "simd" and two["pool_seconds"] >= two["seconds"] > 0
     with pytest.raises(InputError, match="kernel"):
         bench_case("arm3", batch=20, steps=20, repeats=1, kernel="gpu")
+
+
+@pytest.mark.parametrize("width", [4, 16])
+def test_other_lane_widths_give_the_width_8_accelerations(width):
+    q, qd, rest, K, B = random_states(HUMANOID, 21, seed=9)
+    ref = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=8)
+    other = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=width)
+    assert np.allclose(other, ref, rtol=1e-5, atol=1e-5 * np.abs(ref).max())
