@@ -22,6 +22,7 @@ from . import simulator as sim
 from .errors import InputError
 from .gait_rule import GaitRule, gait_struct
 from .models import Model
+from .simd import choose_kernel, simulate_simd
 from .trajectory import Trajectory
 
 RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
@@ -240,7 +241,8 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              progress: bool = False, launch_steps: int | None = None,
              ground: Ground | None = None, fall_body: str | None = None,
              fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
-             hand_contact=None, boxes=None, box_contact=None) -> Trajectory:
+             hand_contact=None, boxes=None, box_contact=None,
+             kernel: str = "auto") -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
     ``ground`` switches on contact of the model's contact spheres with a ground plane; an
     instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
@@ -249,9 +251,17 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
     and that stands on ``table`` (a plane like ``ground``; None: it falls freely).
     ``boxes`` (:class:`warp_ep.boxes.SolidBox` objects, shared or per instance, see
     :func:`warp_ep.boxes.instance_boxes`) are static obstacles that every capsule of the model
-    touches (law: ``box_contact``, a :class:`warp_ep.boxes.BoxContactLaw`)."""
+    touches (law: ``box_contact``, a :class:`warp_ep.boxes.BoxContactLaw`).
+
+    ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
+    8 instances per thread in SIMD lanes: float32, euler, ground contact, no gait rule,
+    pushes, hold times, cyclic schedules, cylinder or boxes, and no floating origin;
+    :mod:`warp_ep.simd`) or "auto" (simd where it applies)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
+    kernel = choose_kernel(kernel, batch, integrator=integrator, device=device,
+                           precision=precision, ground=ground, fall_body=fall_body,
+                           cylinder=cylinder, boxes=boxes)
     if workers > 1 and device == "cpu" and len(batch) > 1:
         return _simulate_parallel(batch, workers, duration=duration, dt=dt,
                                   integrator=integrator, record_every=record_every,
@@ -259,13 +269,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
                                   settle_speed=settle_speed, ground=ground,
                                   fall_body=fall_body, fall_height=fall_height,
                                   cylinder=cylinder, table=table, hand_contact=hand_contact,
-                                  boxes=boxes, box_contact=box_contact)
+                                  boxes=boxes, box_contact=box_contact, kernel=kernel)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
                          launch_steps=launch_steps, ground=ground, fall_body=fall_body,
                          fall_height=fall_height, cylinder=cylinder, table=table,
-                         hand_contact=hand_contact, boxes=boxes, box_contact=box_contact)
+                         hand_contact=hand_contact, boxes=boxes, box_contact=box_contact,
+                         kernel=kernel)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -309,7 +320,8 @@ def floating_origin_slide(model) -> int:
 def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
                   max_speed, settle_speed, progress, launch_steps, ground=None,
                   fall_body=None, fall_height=0.0, cylinder=None, table=None,
-                  hand_contact=None, boxes=None, box_contact=None) -> Trajectory:
+                  hand_contact=None, boxes=None, box_contact=None,
+                  kernel="scalar") -> Trajectory:
     from .boxes import BoxContactLaw, box_struct, check_start_clear, instance_boxes
     from .objects import object_structs
 
@@ -331,6 +343,17 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                            precision=precision).reshape(N, E, S)
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
                          spring_mode=spring_mode, device=device, precision=precision)
+    if kernel == "simd":
+        chunk = launch_steps or (steps if not progress else max(1, min(steps, 250)))
+        bar = _progress_bar(steps, progress, f"simulate {N} x {model.name} (simd)")
+        traj = _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
+                                record_every=record_every, max_speed=max_speed,
+                                settle_speed=settle_speed, launch_steps=chunk,
+                                ground=ground, fall_body=fall_body, fall_height=fall_height,
+                                on_launch=None if bar is None else bar.update)
+        if bar is not None:
+            bar.close()
+        return traj
 
     def arr(values, dtype=T.scalar):  # per-instance arrays, in the device's layout
         return sim.instance_array(values, dtype, device)
@@ -437,6 +460,35 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
 
+def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
+                     settle_speed, launch_steps, ground, fall_body, fall_height,
+                     on_launch=None) -> Trajectory:
+    """_simulate_one's result computed by the SIMD fast path (warp_ep/simd.py)."""
+    out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
+                        max_speed=max_speed, launch_steps=launch_steps, ground=ground,
+                        fall_body=fall_body, fall_height=fall_height, on_launch=on_launch)
+    N, n_frames = len(batch), out["q"].shape[1]
+    model = batch.model
+    status = out["status"].astype(np.int8)
+    ramp_done = (out["ep_index"] == batch.n_eps - 1) & \
+        (out["ramp_step"] >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
+    settled = (status == RUNNING) & ramp_done & \
+        (np.abs(out["qd_final"]).max(axis=1) < settle_speed)
+    status[settled] = SETTLED
+
+    def nan(*shape):
+        return np.full((N, n_frames, *shape), np.nan, dtype=np.float32)
+
+    return Trajectory(
+        model_name=model.name, dt=dt, record_every=int(record_every),
+        t=np.arange(n_frames) * dt * record_every, q=out["q"], qd=out["qd"], hand=out["hand"],
+        energy=out["energy"], contact_force=out["contact_force"], object_pose=nan(7),
+        object_velocity=nan(6), object_force=nan(0), hand_force=nan(3),
+        table_force=np.full((N, n_frames), np.nan, dtype=np.float32), status=status,
+        ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
+        precision="float32", device="cpu", integrator="euler")
+
+
 def _progress_bar(total: int, enabled: bool, desc: str):
     if not enabled:
         return None
@@ -474,9 +526,11 @@ def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
 
 
 def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
-                     device: str = "cpu", precision: str = "float64") -> np.ndarray:
+                     device: str = "cpu", precision: str = "float64",
+                     ground: Ground | None = None) -> np.ndarray:
     """Joint accelerations (M, n) of the states (q, qd) (M, n) with spring rest lengths, K and B
-    (M, S): paper Eq. 7 solved by the ABA kernel, without a time step."""
+    (M, S): paper Eq. 7 solved by the ABA kernel, without a time step. With ``ground`` the
+    contact spheres touch it (stiction anchors at the world origin, not moved)."""
     wp, K = sim.warp(), sim.kernels(precision)
     T = K.types
     q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -490,7 +544,8 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
     p = K.step.Params()
     p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
     p.spring_mode = SPRING_MODES[spring_mode]
-    p.contact = sim.contact_params(precision, None, M, model.n_contacts, device)
+    p.contact = sim.contact_params(precision, ground, M, model.n_contacts, device, None,
+                                   None if ground is None else ground.sphere_scale(model))
     p.gait = gait_struct(None, precision, device)
     p.recentre_dof = -1
     x = K.step.State()

@@ -3,12 +3,17 @@
 Each case simulates ``batch`` instances of a model for ``steps`` steps (springs ramping to random
 EPs, no recording but the final frame), after a warm-up run that excludes kernel compilation;
 the figure is the median of ``repeats`` runs. ``workers > 1`` (CPU) uses a persistent process
-pool, each worker holding a contiguous slice of the batch, so process start-up is not timed.
+pool (every worker warmed up by its initializer), each worker holding a contiguous slice of the
+batch; a run's time is the slowest worker's ``simulate`` call, so that, as with one process,
+building the model and the batch is not timed (``pool_seconds``: the whole hand-off, for
+reference; it includes building the model in every worker, about 0.26 s for the humanoid).
 With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` (CPU) with
 ``nthread = workers``, or in MuJoCo Warp with CUDA-graph capture on a CUDA device
 (:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
 against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
 rollout records the state of every step; warp_ep records only the final frame here.
+``kernel`` picks the CPU kernel (``auto``: the SIMD fast path of :mod:`warp_ep.simd` where it
+applies, e.g. the fixed-base humanoid in float32 with Euler; else the scalar kernel).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 
 from .batch import Batch, simulate
 from .models import get_model
+from .simd import choose_kernel
 
 
 def bench_batch(model, batch: int, seed: int = 0) -> Batch:
@@ -40,42 +46,49 @@ def bench_ground(model):
 
 
 def _timed_run(args) -> float:
-    model_name, batch_slice, steps, dt, precision, integrator, device = args
+    model_name, batch_slice, steps, dt, precision, integrator, device, kernel = args
     model = get_model(model_name)
     batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
     t0 = time.perf_counter()
     simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
-             integrator=integrator, device=device, ground=bench_ground(model))
+             integrator=integrator, device=device, ground=bench_ground(model), kernel=kernel)
     return time.perf_counter() - t0
 
 
 def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *,
                device: str = "cpu", workers: int = 1, precision: str = "float32",
                integrator: str = "euler", dt: float = 1e-3, repeats: int = 3,
-               vs_mujoco: bool = False) -> dict:
-    """One benchmark case as a JSON-ready dict."""
+               vs_mujoco: bool = False, kernel: str = "auto") -> dict:
+    """One benchmark case as a JSON-ready dict; ``kernel`` as in :func:`warp_ep.batch.simulate`
+    (the result names the kernel that ran)."""
     model = get_model(model_name)
+    kernel = choose_kernel(kernel, bench_batch(model, 1), integrator=integrator, device=device,
+                           precision=precision, ground=bench_ground(model))
     if workers > 1 and device == "cpu":
         bounds = np.linspace(0, batch, workers + 1).astype(int)
         jobs = [(model_name, (int(bounds[k]), int(bounds[k + 1])), steps, dt, precision,
-                 integrator, device) for k in range(workers)]
+                 integrator, device, kernel) for k in range(workers)]
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            list(pool.map(_timed_run, [(*j[:2], 10, *j[3:]) for j in jobs]))  # warm up
-            times = []
+        warm_up = (model_name, (0, 8), 10, dt, precision, integrator, device, kernel)
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_timed_run,
+                                 initargs=(warm_up,)) as pool:  # every worker compiles / loads
+            times, pool_times = [], []
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                list(pool.map(_timed_run, jobs))
-                times.append(time.perf_counter() - t0)
+                times.append(max(pool.map(_timed_run, jobs)))  # the workers run at once
+                pool_times.append(time.perf_counter() - t0)
     else:
-        job = (model_name, (0, batch), steps, dt, precision, integrator, device)
+        job = (model_name, (0, batch), steps, dt, precision, integrator, device, kernel)
         _timed_run((*job[:2], 10, *job[3:]))  # compile and warm up
         times = [_timed_run(job) for _ in range(repeats)]
     elapsed = statistics.median(times)
     result = {"model": model_name, "device": device, "batch": batch, "steps": steps,
               "contacts": bench_ground(model) is not None,
-              "workers": workers, "precision": precision, "integrator": integrator, "dt": dt,
+              "workers": workers, "precision": precision, "integrator": integrator,
+              "kernel": kernel, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
+    if workers > 1 and device == "cpu":
+        result["pool_seconds"] = statistics.median(pool_times)
     if vs_mujoco:
         mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
         # with contacts, MuJoCo gets the same floor and contact spheres (its own contact model)
@@ -98,14 +111,14 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
 
 
 def run_bench(models, batches, steps, *, device, workers, precision, integrator, vs_mujoco,
-              repeats, echo=print) -> list[dict]:
+              repeats, kernel="auto", echo=print) -> list[dict]:
     results = []
     for model_name in models:
         for batch in batches:
             for w in workers:
                 res = bench_case(model_name, batch, steps, device=device, workers=w,
                                  precision=precision, integrator=integrator, repeats=repeats,
-                                 vs_mujoco=vs_mujoco)
+                                 vs_mujoco=vs_mujoco, kernel=kernel)
                 echo(json.dumps(res))
                 results.append(res)
     return results
