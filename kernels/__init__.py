@@ -80,5 +80,6 @@ def get_simd_kernels(width: int = 8) -> SimpleNamespace:
     return SimpleNamespace(width=width, lanes=lanes, simd=simd, step=step)
 
 
-__all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED", "DIVERGED", "FALLEN",
+__all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED",
+           "DIVERGED", "FALLEN",
            "STATUS_NAMES", "SEMI_IMPLICIT_EULER", "RK4", "MUSCLE", "JOINT"]

@@ -18,6 +18,9 @@ shared constants are unstable: see ``warp_ep.batch.Ground``).
 
 Forces act at ``p`` as external spatial forces on the body (``J^T f``). Anchors are state,
 updated once per time step (at the step's first force evaluation).
+
+The CPU SIMD fast path repeats this contact law over lanes of 8 instances (simd_contacts.py); a
+change here needs the same change there (tests/test_simd.py holds the two to each other).
 """
 
 from types import SimpleNamespace

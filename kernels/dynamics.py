@@ -12,6 +12,9 @@ pass 2, leaves to root:  I^A_i = I_i + (children's terms),
 pass 3, root to leaves:  a'_i = a_p + c_i,   qdd_i = (u_i - U_i . a'_i) / D_i,
                          a_i = a'_i + S_i qdd_i,  with a_world = (0, -g) (gravity as a base
                          acceleration).
+
+The CPU SIMD fast path repeats this ABA over lanes of 8 instances (simd.py); a change here needs
+the same change there (tests/test_simd.py holds the two to each other).
 """
 
 

@@ -8,6 +8,9 @@ along the world axis ``a = R_f joint_axis_i``:
 * prismatic: ``R_i = R_f``, ``x_i = x_f + a q_i``, ``S_i = (0, a)``
 
 ``S_i`` is the joint's motion subspace as a world-frame spatial vector (see spatial.py).
+
+The CPU SIMD fast path repeats this kinematics over lanes of 8 instances (simd.py); a change
+here needs the same change there (tests/test_simd.py holds the two to each other).
 """
 
 

@@ -7,6 +7,9 @@ as external spatial forces on the two bodies this is exactly the generalised for
 
 Joint mode (for comparison, DESIGN §6): a linear spring on the joint coordinate itself,
 ``tau_j = -K (q_j - q_r) - B dq_j/dt``, where the "rest length" array holds rest angles ``q_r``.
+
+The CPU SIMD fast path repeats this spring law over lanes of 8 instances (simd.py); a change
+here needs the same change there (tests/test_simd.py holds the two to each other).
 """
 
 

@@ -13,6 +13,9 @@ when ``tendon_lengthspring`` is updated between steps.
 
 An instance whose state becomes non-finite or faster than ``max_speed`` is flagged DIVERGED and
 stops; threads never share data, so it cannot affect any other instance.
+
+The CPU SIMD fast path repeats this time step over lanes of 8 instances (simd_step.py); a change
+here needs the same change there (tests/test_simd.py holds the two to each other).
 """
 
 
