@@ -1,13 +1,15 @@
 """Instance-steps per CPU-second of the simulate kernel alone, for comparing kernel versions on a
 shared machine.
 
-    python tests/perf/kernel_rate.py MODEL BATCH STEPS [REPEATS]
+    python tests/perf/kernel_rate.py MODEL BATCH STEPS [REPEATS] [KERNEL]
 
 Prints one JSON line. Unlike ``warp-ep bench`` (wall clock of a whole ``simulate`` call, set-up
 included), this times only the ``simulate`` kernel launches and uses the calling thread's CPU
 time (Warp runs CPU kernels in the calling thread), so other processes competing for the cores
 distort it much less. Median of REPEATS (default 5) runs after a compile-and-warm-up run.
-To compare two commits, run it in a checkout of each, alternately.
+To compare two commits, run it in a checkout of each, alternately. KERNEL is ``auto`` (default:
+the SIMD fast path where it applies, see warp_ep/simd.py), ``scalar`` or ``simd``;
+tests/perf/simd_rate.py compares the kernels and SIMD widths directly.
 """
 
 import json
@@ -21,7 +23,8 @@ from warp_ep.bench import bench_batch, bench_ground
 from warp_ep.models import get_model
 
 
-def main(model_name: str, batch_size: int, steps: int, repeats: int = 5) -> dict:
+def main(model_name: str, batch_size: int, steps: int, repeats: int = 5,
+         kernel: str = "auto") -> dict:
     model = get_model(model_name)
     batch = bench_batch(model, batch_size)
     launch, times = sim.launch, []
@@ -33,18 +36,18 @@ def main(model_name: str, batch_size: int, steps: int, repeats: int = 5) -> dict
             times.append(time.thread_time() - start)
 
     sim.launch = timed_launch
-    run = dict(record_every=steps, ground=bench_ground(model))
+    run = dict(record_every=steps, ground=bench_ground(model), kernel=kernel)
     batch_module.simulate(batch, duration=0.01, **run)  # compile and warm up
     times.clear()
     for _ in range(repeats):
         batch_module.simulate(batch, duration=steps * 1e-3, **run)
     sim.launch = launch
     seconds = statistics.median(times)
-    return {"model": model_name, "batch": batch_size, "steps": steps,
+    return {"model": model_name, "batch": batch_size, "steps": steps, "kernel": kernel,
             "cpu_seconds": seconds, "instance_steps_per_cpu_s": batch_size * steps / seconds}
 
 
 if __name__ == "__main__":
     args = sys.argv[1:]
     print(json.dumps(main(args[0], int(args[1]), int(args[2]),
-                          *(int(a) for a in args[3:4]))), flush=True)
+                          *(int(a) for a in args[3:4]), *args[4:5])), flush=True)
