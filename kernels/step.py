@@ -21,6 +21,10 @@ work in world-frame spatial quantities, whose terms grow with the distance from 
 exact in float32): the slide coordinate and every stiction anchor move back, the shift is
 added to ``State.origin``, and the recorder writes the slide as ``q + origin``. The ground is
 flat and the gait rule uses relative positions only, so nothing else changes.
+
+The CPU SIMD fast path repeats this time step over lanes of 8 instances (simd_step.py); a change
+here needs the same change there (the floating origin is the exception: the SIMD path
+runs no gait rule, so nothing it runs travels far) (tests/test_simd.py holds the two to each other).
 """
 
 
