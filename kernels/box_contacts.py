@@ -134,6 +134,19 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
         return box_signed_distance(a + t * (b - a), center, half)
 
     @wp.func
+    def bisect_level(a: vec3, b: vec3, center: vec3, half: vec3, level: scalar,
+                     above: scalar, below: scalar):
+        """The axis parameter between ``above`` (distance > level) and ``below`` (<= level)
+        where the axis's distance to the box crosses ``level`` (it is monotone in between)."""
+        for _it in range(BISECTION_ITERATIONS):
+            mid = scalar(0.5) * (above + below)
+            if axis_distance(a, b, mid, center, half) > level:
+                above = mid
+            else:
+                below = mid
+        return below
+
+    @wp.func
     def segment_box_interval(a: vec3, b: vec3, center: vec3, half: vec3, radius: scalar,
                              spread: scalar):
         """(t_left, t_right, delta_max): the interval of the segment a b (t in [0, 1]) where the
@@ -170,26 +183,10 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
         # the level on either side
         left = scalar(0.0)
         if axis_distance(a, b, left, center, half) > level:
-            above = scalar(0.0)
-            below = t_min
-            for _it in range(BISECTION_ITERATIONS):
-                mid = scalar(0.5) * (above + below)
-                if axis_distance(a, b, mid, center, half) > level:
-                    above = mid
-                else:
-                    below = mid
-            left = below
+            left = bisect_level(a, b, center, half, level, scalar(0.0), t_min)
         right = scalar(1.0)
         if axis_distance(a, b, right, center, half) > level:
-            above = scalar(1.0)
-            below = t_min
-            for _it in range(BISECTION_ITERATIONS):
-                mid = scalar(0.5) * (above + below)
-                if axis_distance(a, b, mid, center, half) > level:
-                    above = mid
-                else:
-                    below = mid
-            right = below
+            right = bisect_level(a, b, center, half, level, scalar(1.0), t_min)
         return left, right, delta_max
 
     @wp.func
