@@ -56,6 +56,10 @@ def make_gait(T: SimpleNamespace, sp, st, kin, contacts):
         switch_foot: wp.array2d(dtype=wp.int32)  # [instance, phase] foot ending it (-1: time)
         target: wp.array3d(dtype=scalar)  # [instance, phase, 7] see TARGETS
         gain: wp.array2d(dtype=scalar)  # [instance, 4] see GAINS
+        # [instance, 4] what the rule reads of the last dynamics call's kinematics: the centre
+        # of mass's forward position and velocity, the right and left ankle's forward position
+        # (kept here, not read from the scratch, which the recorder overwrites)
+        memory: wp.array2d(dtype=scalar)
 
     @wp.func
     def rest_length_at(g: Gait, slot: int, angle: scalar):
@@ -124,14 +128,16 @@ def make_gait(T: SimpleNamespace, sp, st, kin, contacts):
                              q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
                              rest: wp.array2d(dtype=scalar), phase: int, i: int, s: Scratch):
         """Overwrite the leg and trunk rest lengths with the balance rule's (module doc).
-        Uses the kinematics left in s by the last dynamics call (one step old)."""
+        Uses the kinematics of the last dynamics call (one step old), as kept by
+        :func:`remember_kinematics`."""
         if g.enabled != 0:
             stance = g.stance[i, phase]
             swing = 1 - stance
             pelvis = q[i, g.dof[PELVIS_SLOT]]
             pelvis_rate = qd[i, g.dof[PELVIS_SLOT]]
-            com_x, com_v = com_forward(m, i, s)
-            d = com_x - s.pos[i, g.foot_body[stance]][0]
+            com_x = g.memory[i, 0]
+            com_v = g.memory[i, 1]
+            d = com_x - g.memory[i, 2 + stance]
             thigh = g.target[i, phase, 0] + g.gain[i, 0] * d + g.gain[i, 1] * com_v
             set_rest_angle(m, g, rest, i, 3 * swing, thigh + pelvis)
             set_rest_angle(m, g, rest, i, 3 * swing + 1, g.target[i, phase, 1])
@@ -153,6 +159,19 @@ def make_gait(T: SimpleNamespace, sp, st, kin, contacts):
             offset = wp.clamp(torque / stiff, scalar(-1.0), scalar(1.0))  # rad
             rest[i, k] = length + arm * offset
 
+    @wp.func
+    def remember_kinematics(m: ModelArrays, g: Gait, i: int, s: Scratch):
+        """Keep what the balance rule needs of the kinematics now in s (after a dynamics call),
+        so that recording a frame, which recomputes s at the new state, cannot change the
+        next step: the motion is the same whatever the recorder's interval."""
+        if g.enabled != 0:
+            com_x, com_v = com_forward(m, i, s)
+            g.memory[i, 0] = com_x
+            g.memory[i, 1] = com_v
+            for foot in range(2):
+                g.memory[i, 2 + foot] = s.pos[i, g.foot_body[foot]][0]
+
     return SimpleNamespace(Gait=Gait, balance_rest_lengths=balance_rest_lengths,
+                           remember_kinematics=remember_kinematics,
                            phase_may_end=phase_may_end, com_forward=com_forward,
                            rest_length_at=rest_length_at)

@@ -325,6 +325,7 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
         i = wp.tid()
         update_rest_lengths(m, p, x, s, i)
         record_frame(m, p, x, r, s, i, 0)
+        gait.remember_kinematics(m, p.gait, i, s)  # the start posture's, for the first step
 
     @T.kernel("step")
     def simulate(m: ModelArrays, p: Params, x: State, r: Recorder, w: Work, s: Scratch,
@@ -338,7 +339,8 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
                 rk4_step(m, p, x, w, s, i)
             else:
                 euler_step(m, p, x, w, s, i)
-            objc.step_object(p.contact.obj, x.body, i, m.gravity, p.dt)
+            gait.remember_kinematics(m, p.gait, i, s)  # before the shift (its frame) and the
+            objc.step_object(p.contact.obj, x.body, i, m.gravity, p.dt)  # recorder
             recentre(m, p, x, i)
             x.step[i] = x.step[i] + 1
             x.ramp_step[i] = x.ramp_step[i] + 1

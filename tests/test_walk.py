@@ -156,3 +156,13 @@ def test_a_flight_phase_needs_both_feet_off_long_enough():
     left[4:6] = True
     contacts = np.stack([right, left], axis=-1)[None]
     assert strides_with_flight(contacts, frame, min_flight=0.02)[0] == 1
+
+
+def test_the_recorder_interval_does_not_change_the_walk():
+    """Recording a frame recomputes the kinematics scratch at the new state; the balance rule
+    keeps its own copy of the last dynamics call's (gait.remember_kinematics), so a walk
+    recorded every step and every 20th step is the same motion, bit for bit."""
+    every = run_walk({}, duration=3.0, dt=5e-4, record_every=1)
+    sparse = run_walk({}, duration=3.0, dt=5e-4, record_every=20)
+    np.testing.assert_array_equal(every.trajectory.q[:, ::20], sparse.trajectory.q)
+    np.testing.assert_array_equal(every.trajectory.qd[:, ::20], sparse.trajectory.qd)

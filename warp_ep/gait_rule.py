@@ -101,9 +101,11 @@ def gait_struct(rule: GaitRule | None, precision: str, device: str):
         g.switch_foot = wp.full((1, 1), -1, dtype=wp.int32, device=device)
         g.target = wp.zeros((1, 1, len(TARGETS)), dtype=T.scalar, device=device)
         g.gain = wp.zeros((1, len(GAINS)), dtype=T.scalar, device=device)
+        g.memory = wp.zeros((1, 4), dtype=T.scalar, device=device)
         return g
     for name in ("dof", "spring", "foot_body", "foot_contact", "stance", "switch_foot"):
         setattr(g, name, sim.to_device(getattr(rule, name), wp.int32, device))
     for name in ("fit", "target", "gain"):
         setattr(g, name, sim.to_device(getattr(rule, name), T.scalar, device))
+    g.memory = wp.zeros((len(rule.target), 4), dtype=T.scalar, device=device)
     return g
