@@ -240,9 +240,9 @@ def _free_cylinders(meta: dict, traj, rows) -> list | None:
                   "color": (0.85, 0.45, 0.2), "transform": pose_matrices(p)}]
         table = float((meta.get("options") or {}).get("table_height", 0.0))
         if table > 0:  # the humanoid's grasp: a table under the cylinder's start
-            x, y = p[0, 0], p[0, 1]
-            group.append({"kind": "box", "name": "table", "size": (0.3, 0.35, table),
-                          "center": (x + 0.1, y - 0.1, 0.5 * table)})
+            from .grasp_humanoid import table_box
+
+            group.append({**table_box(p[0], table), "name": "table"})
         out.append(group)
     return out
 

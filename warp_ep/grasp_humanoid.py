@@ -99,6 +99,14 @@ def _cylinder_from_hand(model: Model, q: np.ndarray, v: dict):
     return axis[:, :2], top
 
 
+def table_box(cylinder_start, table_height: float) -> dict:
+    """The table under a humanoid grasp's cylinder, as a box obstacle for pictures and USD:
+    0.3 x 0.35 m, its near corner under the cylinder, from the ground to ``table_height``."""
+    x, y = float(cylinder_start[0]), float(cylinder_start[1])
+    return {"kind": "box", "center": (x + 0.1, y - 0.1, 0.5 * table_height),
+            "size": (0.3, 0.35, table_height)}
+
+
 def _orient_wrist(model: Model, q: np.ndarray, target_rot: np.ndarray) -> np.ndarray:
     """q with the two wrist angles set to bring the palm's rotation closest (Frobenius) to
     ``target_rot`` (N, 3, 3), searched on a grid over the wrist's limits."""
@@ -126,7 +134,7 @@ def plan_humanoid_grasp(model: Model, params: dict, *, dt: float = 1e-3,
     N = len(v["depth"])
     palm_body = model.dof_index(model.meta["palm_centre"]["body"])
     palm_model = _planning_model(model, palm_body, model.meta["palm_centre"]["point"])
-    rot0, pos0 = kinematics.body_transforms(model, model.q_initial[None])
+    _, pos0 = kinematics.body_transforms(model, model.q_initial[None])
     shoulder = pos0[0, model.dof_index("r_shoulder_flex")]
     elbow = pos0[0, model.dof_index("r_elbow")]
     q0 = np.repeat(model.q_initial[None], N, axis=0)
@@ -150,7 +158,6 @@ def plan_humanoid_grasp(model: Model, params: dict, *, dt: float = 1e-3,
     q_start = _plan(palm_model, approach_target, q_open, "approach")
 
     eps = np.zeros((N, 4, model.n_dof))
-    lifted = np.zeros((N, model.n_dof))
     centre = np.column_stack([axis_xy, table_height + 0.5 * v["height"]])
     closed = np.array([finger_closure(model, q_open[i], centre[i], v["radius"][i],
                                       0.5 * v["height"][i], v["depth"][i]) for i in range(N)])

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .models import Model
+from .grasp_humanoid import table_box
 from .objects import quat_axis
 
 PHASE_SNAPSHOTS = (("reach", 0.0), ("close", 0.0), ("lift", 0.0), ("hold", 0.5),
@@ -41,10 +42,8 @@ def grasp_strobe(model: Model, traj, phase_start: dict, radius: float, height: f
                           "radius": float(radius), "height": float(height),
                           "direction": quat_axis(pose[3:]), "color": (0.85, 0.45, 0.2)})
         if table_height > 0:
-            start = traj.object_pose[instance, 0, :3] + offsets[k]
-            obstacles.append({"kind": "box", "center": (start[0] + 0.1, start[1] - 0.1,
-                                                        0.5 * table_height),
-                              "size": (0.3, 0.35, table_height)})
+            obstacles.append(table_box(traj.object_pose[instance, 0, :3] + offsets[k],
+                                       table_height))
     names = ("reach", "arrive", "close", "hold", "release")
     times = ", ".join(f"{n} {traj.t[f]:.1f}" for n, f in zip(names, frames))
     return strobe(model, traj.q[instance, frames], path, obstacles=obstacles, view=VIEW,
