@@ -69,12 +69,13 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
                            step=step, planning=planning)
 
 
-SIMD_WIDTHS = (4, 8, 16)
+SIMD_WIDTHS = (1, 2, 4, 8, 16)  # 8 on the CPU, 1 on a GPU (warp_ep/simd.py)
 
 
 @lru_cache(maxsize=None)
 def get_simd_kernels(width: int = 8) -> SimpleNamespace:
-    """The SIMD fast path's lane algebra, structs and kernels for ``width`` lanes (float32)."""
+    """The lane fast path's algebra, structs and kernels for ``width`` lanes (float32); the same
+    module compiles for the CPU and for CUDA."""
     if width not in SIMD_WIDTHS:
         raise ValueError(f"SIMD width must be one of {SIMD_WIDTHS}, got {width!r}")
     lanes = make_lanes(width)

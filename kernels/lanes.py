@@ -1,4 +1,4 @@
-"""Lane algebra: float32 arithmetic on W instances at once, for the CPU SIMD fast path.
+"""Lane algebra: float32 arithmetic on W instances at once, for the lane fast path.
 
 A *lane* is a ``wp.types.vector(W, float32)`` holding one number of W different instances;
 elementwise Warp operations on it (``+``, ``-``, scalar ``*``, ``wp.cw_mul``, ``wp.cw_div``,
@@ -59,16 +59,21 @@ def make_lanes(width: int) -> SimpleNamespace:
     def mul(a: lane, b: lane):
         return wp.cw_mul(a, b)
 
-    # the lane as a clang vector of W floats, one packed FMA instruction (vfmadd on AVX)
+    # CPU: the lane as a clang vector of W floats, one packed FMA instruction (vfmadd on AVX);
+    # CUDA (nvcc has no clang vector extension): fmaf per lane, one FFMA instruction each
     @wp.func_native(f"""
+    wp::vec_t<{W}, wp::float32> out;
+    #if defined(__CUDA_ARCH__)
+    for (int l = 0; l < {W}; ++l) out.c[l] = fmaf(a.c[l], b.c[l], c.c[l]);
+    #else
     typedef float packed __attribute__((ext_vector_type({W})));
     packed pa, pb, pc;
     __builtin_memcpy(&pa, a.c, sizeof(pa));
     __builtin_memcpy(&pb, b.c, sizeof(pb));
     __builtin_memcpy(&pc, c.c, sizeof(pc));
     packed r = __builtin_elementwise_fma(pa, pb, pc);
-    wp::vec_t<{W}, wp::float32> out;
     __builtin_memcpy(out.c, &r, sizeof(r));
+    #endif
     return out;
     """)
     def fma(a: lane, b: lane, c: lane) -> lane:

@@ -151,3 +151,29 @@ def test_cuda_box_contacts_match_cpu():
                                rtol=1e-3)
     assert np.isnan(gpu.box_force[~with_box]).all()
     np.testing.assert_allclose(gpu.hand[:, -1], cpu.hand[:, -1], atol=1e-4)
+
+
+@pytest.mark.parametrize("model_name", ["humanoid", "humanoid-walk"])
+def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
+    """The lane kernel on CUDA (one lane per thread, group axis innermost) against the same
+    kernel on the CPU (8 lanes per thread) and the scalar CUDA kernel, 1 s of the bench start."""
+    from warp_ep.batch import Ground, simulate
+    from warp_ep.bench import bench_batch
+    from warp_ep.models import get_model
+
+    model = get_model(model_name)
+    ground = Ground() if model.meta.get("base") == "planar" else None
+    batch = bench_batch(model, 512, seed=2)
+    run = dict(duration=1.0, record_every=100, ground=ground)
+    cpu = simulate(batch, device="cpu", kernel="simd", **run)
+    gpu = simulate(batch, device="cuda", kernel="simd", **run)
+    scalar = simulate(batch, device="cuda", kernel="scalar", **run)
+    assert np.array_equal(cpu.status, gpu.status)
+    assert np.array_equal(cpu.ep_start_step, gpu.ep_start_step)
+    ok = np.isfinite(cpu.q).all(axis=(1, 2))
+    assert ok.mean() > 0.95
+    print(model_name, "max |q_gpu - q_cpu| =", np.abs(gpu.q[ok] - cpu.q[ok]).max(),
+          " max |q_gpu_lanes - q_gpu_scalar| =", np.abs(gpu.q[ok] - scalar.q[ok]).max())
+    assert np.abs(gpu.q[ok] - cpu.q[ok]).max() < 2e-4
+    assert np.abs(gpu.q[ok] - scalar.q[ok]).max() < 2e-4
+    assert np.abs(gpu.energy[ok] - cpu.energy[ok]).max() < 1e-4 * np.abs(cpu.energy).max()

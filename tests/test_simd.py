@@ -256,3 +256,23 @@ def test_other_lane_widths_give_the_width_8_accelerations(width):
     ref = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=8)
     other = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=width)
     assert np.allclose(other, ref, rtol=1e-5, atol=1e-5 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("width, layout", [(1, "body-major"), (2, "instance-major")])
+def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, monkeypatch):
+    """CUDA runs the lane kernel with one lane per thread and the group axis innermost in
+    memory (warp_ep/simd.py CUDA_WIDTH, simulator.layout_for); the same width and layout on the
+    CPU give the width-8 trajectory bit for bit (lanes never mix)."""
+    import warp_ep.simd as simd_module
+    from warp_ep.simulator import forced_layout
+
+    batch = bench_batch(get_model("humanoid-walk"), 11, seed=5)
+    ground = Ground()
+    ref = simulate(batch, duration=0.4, record_every=40, kernel="simd", ground=ground)
+    monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", width)
+    with forced_layout(layout):
+        other = simulate(batch, duration=0.4, record_every=40, kernel="simd", ground=ground)
+    assert np.abs(ref.q[:, -1] - ref.q[:, 0]).max() > 0.1
+    assert np.isfinite(ref.contact_force).any() and (np.nan_to_num(ref.contact_force) > 0).any()
+    for field in ("q", "qd", "hand", "energy", "contact_force", "status", "ep_start_step"):
+        assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field

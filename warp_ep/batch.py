@@ -350,7 +350,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                                 record_every=record_every, max_speed=max_speed,
                                 settle_speed=settle_speed, launch_steps=chunk,
                                 ground=ground, fall_body=fall_body, fall_height=fall_height,
-                                on_launch=None if bar is None else bar.update)
+                                on_launch=None if bar is None else bar.update, device=device)
         if bar is not None:
             bar.close()
         return traj
@@ -462,11 +462,12 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
                      settle_speed, launch_steps, ground, fall_body, fall_height,
-                     on_launch=None) -> Trajectory:
-    """_simulate_one's result computed by the SIMD fast path (warp_ep/simd.py)."""
+                     on_launch=None, device="cpu") -> Trajectory:
+    """_simulate_one's result computed by the lane fast path (warp_ep/simd.py)."""
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
                         max_speed=max_speed, launch_steps=launch_steps, ground=ground,
-                        fall_body=fall_body, fall_height=fall_height, on_launch=on_launch)
+                        fall_body=fall_body, fall_height=fall_height, on_launch=on_launch,
+                        device=device)
     N, n_frames = len(batch), out["q"].shape[1]
     model = batch.model
     status = out["status"].astype(np.int8)
@@ -486,7 +487,7 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         object_velocity=nan(6), object_force=nan(0), hand_force=nan(3),
         table_force=np.full((N, n_frames), np.nan, dtype=np.float32), status=status,
         ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
-        precision="float32", device="cpu", integrator="euler")
+        precision="float32", device=device, integrator="euler")
 
 
 def _progress_bar(total: int, enabled: bool, desc: str):

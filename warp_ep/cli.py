@@ -408,8 +408,9 @@ def export_mjcf(model_name, out, dt, integrator):
 @click.option("--repeats", type=int, default=3, show_default=True)
 @click.option("--kernel", type=click.Choice(["auto", "scalar", "simd"]), default="auto",
               show_default=True,
-              help="CPU kernel: scalar (one instance per thread), simd (8 instances per thread "
-                   "in SIMD lanes; float32, euler, no contacts), auto (simd where it applies)")
+              help="scalar (one instance per thread, every feature), simd (the lane kernel: "
+                   "8 instances per thread in SIMD lanes on the CPU, one per thread on CUDA; "
+                   "float32, euler, ground contact), auto (simd where it applies and is faster)")
 @click.option("--vs-mujoco", is_flag=True,
               help="also time MuJoCo on the exported MJCF (mujoco.rollout on cpu, "
                    "MuJoCo Warp on cuda)")

@@ -22,6 +22,11 @@ from .errors import InputError
 
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
+CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
+FRAME_CHUNK_CUDA = 1 << 16
+# "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread) only where it was
+# measured faster than the scalar kernel (docs/performance.md)
+AUTO_ON_CUDA = False
 FRAME_CHUNK = 2048  # instance-frames per frame_outputs launch (bounds its scratch memory)
 
 
@@ -36,7 +41,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
     """Why the SIMD path cannot run this simulation (None: it can)."""
     gait = batch.gait_arrays()
     checks = [
-        (device != "cpu", f"device={device!r} (the SIMD path is for the CPU)"),
         (precision != "float32", f"precision={precision!r} (the SIMD path is float32)"),
         (integrator != "euler",
          f"integrator={integrator!r} (the SIMD path is semi-implicit Euler)"),
@@ -59,6 +63,9 @@ def choose_kernel(kernel: str, batch, **options) -> str:
     check_kernel(kernel)
     if kernel == "scalar":
         return kernel
+    cuda = str(options.get("device", "cpu")).startswith("cuda")
+    if kernel == "auto" and cuda and not AUTO_ON_CUDA:
+        return "scalar"
     reason = unsupported_reason(batch, **options)
     if reason is None:
         return "simd"
@@ -84,16 +91,27 @@ def from_lanes(values, n: int) -> np.ndarray:
     return values.reshape(values.shape[0] * values.shape[1], *values.shape[2:])[:n]
 
 
+def default_width(device: str) -> int:
+    """Lanes per thread on ``device``: DEFAULT_WIDTH on the CPU, CUDA_WIDTH on a GPU."""
+    return CUDA_WIDTH if str(device).startswith("cuda") else DEFAULT_WIDTH
+
+
+def lane_array(values, width: int, dtype, device: str, np_dtype=np.float32):
+    """(N, ...) NumPy -> the (G, ...) lane array on ``device``, in its layout (the group axis
+    innermost in memory on a GPU, as simulator.instance_array)."""
+    return sim.instance_array(to_lanes(values, width, np_dtype), dtype, device)
+
+
 def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every: int,
                   max_speed: float, ground=None, fall_body: str | None = None,
                   fall_height: float = 0.0, width: int | None = None,
-                  launch_steps=None, on_launch=None) -> dict:
+                  launch_steps=None, on_launch=None, device: str = "cpu") -> dict:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
     q, qd, hand, energy, contact_force (N, F, ...), status, ep_index, ramp_step,
     ep_start_step. ``width`` None: the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets
     it); ``launch_steps`` steps per launch (None: all), ``on_launch(k)`` called after each."""
     wp = sim.warp()
-    width = DEFAULT_WIDTH if width is None else width
+    width = default_width(device) if width is None else width
     from warp_ep.kernels import get_simd_kernels
 
     K = get_simd_kernels(width)
@@ -104,13 +122,11 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     groups = -(-N // width)
 
     def lanes(values, dtype=L.lane, np_dtype=np.float32):
-        return wp.array(to_lanes(values, width, np_dtype), dtype=dtype, device="cpu")
+        return lane_array(values, width, dtype, device, np_dtype)
 
-    m = sim.upload_model(model, "cpu", "float32")
+    m = sim.upload_model(model, device, "float32")
     p = S_.LaneParams()
-    p.joint_rot_identity = wp.array(
-        np.array([np.allclose(r, np.eye(3), atol=0.0) for r in model.joint_rot], np.int32),
-        dtype=wp.int32, device="cpu")
+    p.joint_rot_identity = _joint_rot_identity(model, device)
     p.stiffness, p.damping = lanes(batch.stiffness), lanes(batch.damping)
     p.ep_rest, p.ep_q = lanes(ep_rest), lanes(batch.ep_q)
     p.ramp_steps = lanes(batch.ramp_steps, L.ilane, np.int32)
@@ -120,7 +136,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     p.dt, p.max_speed = wp.float32(dt), wp.float32(max_speed)
     p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
     p.fall_height = wp.float32(fall_height)
-    c = lane_contact(K, ground, model, N)
+    c = lane_contact(K, ground, model, N, device)
 
     x = S_.LaneState()
     x.q, x.qd = lanes(batch.q_initial), lanes(batch.qd_initial)
@@ -133,7 +149,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     start = np.full((N, E), -1, dtype=np.int32)
     start[:, 0] = 0
     x.ep_start_step = lanes(start, L.ilane, np.int32)
-    x.step = wp.zeros(groups, dtype=wp.int32, device="cpu")
+    x.step = wp.zeros(groups, dtype=wp.int32, device=device)
 
     r = S_.LaneRecorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
@@ -142,30 +158,36 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     r.rest = lanes(np.full((N, n_frames, S), np.nan))
     r.contact_force = lanes(np.full((N, n_frames, model.n_contacts), np.nan))
 
-    s = _lane_scratch(K, groups, n)
+    s = _lane_scratch(K, groups, n, device)
 
-    sim.launch(K.step.start, groups, [m, p, x, c, r], "cpu")
+    sim.launch(K.step.start, groups, [m, p, x, c, r], device)
     chunk = launch_steps or steps
     done = 0
     while done < steps:
         k = min(chunk, steps - done)
-        sim.launch(K.step.simulate, groups, [m, p, x, c, r, s, int(k)], "cpu")
+        sim.launch(K.step.simulate, groups, [m, p, x, c, r, s, int(k)], device)
         done += k
         if on_launch is not None:
             on_launch(k)
 
-    q, qd = from_lanes(r.q.numpy(), N), from_lanes(r.qd.numpy(), N)
-    rest = from_lanes(r.rest.numpy(), N)
-    energy, hand = frame_outputs(batch, q, qd, rest)
+    def back(array):
+        return from_lanes(sim.to_numpy(array), N)
+
+    q, qd, rest = back(r.q), back(r.qd), back(r.rest)
+    energy, hand = frame_outputs(batch, q, qd, rest, device)
     return {"q": q, "qd": qd, "hand": hand, "energy": energy,
-            "contact_force": from_lanes(r.contact_force.numpy(), N),
-            "status": from_lanes(x.status.numpy(), N), "qd_final": from_lanes(x.qd.numpy(), N),
-            "ep_index": from_lanes(x.ep_index.numpy(), N),
-            "ramp_step": from_lanes(x.ramp_step.numpy(), N),
-            "ep_start_step": from_lanes(x.ep_start_step.numpy(), N)}
+            "contact_force": back(r.contact_force), "status": back(x.status),
+            "qd_final": back(x.qd), "ep_index": back(x.ep_index),
+            "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step)}
 
 
-def lane_contact(K, ground, model, N: int):
+def _joint_rot_identity(model, device: str):
+    """1 where a joint's fixed rotation is the identity (the kernels skip that product)."""
+    flags = np.array([np.allclose(r, np.eye(3), atol=0.0) for r in model.joint_rot], np.int32)
+    return sim.to_device(flags, sim.warp().int32, device)
+
+
+def lane_contact(K, ground, model, N: int, device: str = "cpu"):
     """The LaneContact struct of a :class:`warp_ep.batch.Ground` (None: no contact), with
     fresh anchors for N instances (as simulator.contact_params for the scalar kernel)."""
     wp, L = sim.warp(), K.lanes
@@ -179,17 +201,17 @@ def lane_contact(K, ground, model, N: int):
     (c.offset, c.stiffness, c.damping, c.friction, c.tangential_stiffness,
      c.tangential_damping) = (wp.float32(v) for v in values)
     scale = np.ones(model.n_contacts) if ground is None else ground.sphere_scale(model)
-    c.sphere_scale = wp.array(np.asarray(scale, np.float32), dtype=wp.float32, device="cpu")
+    c.sphere_scale = sim.to_device(np.asarray(scale, np.float32), wp.float32, device)
     groups, n_c = -(-N // L.width), model.n_contacts
-    c.anchor = wp.zeros((groups, n_c), dtype=L.lane3, device="cpu")
-    c.anchored = wp.zeros((groups, n_c), dtype=L.ilane, device="cpu")
-    c.normal_force = wp.zeros((groups, n_c), dtype=L.lane, device="cpu")
+    c.anchor = sim.instance_zeros((groups, n_c), L.lane3, device)
+    c.anchored = sim.instance_zeros((groups, n_c), L.ilane, device)
+    c.normal_force = sim.instance_zeros((groups, n_c), L.lane, device)
     return c
 
 
-def frame_outputs(batch, q, qd, rest):
+def frame_outputs(batch, q, qd, rest, device: str = "cpu"):
     """Energy (N, F) and hand position (N, F, 3) of recorded frames, by the scalar kernels'
-    mechanical_energy and world_point (one source for both paths)."""
+    mechanical_energy and world_point (one source for both paths), on ``device``."""
     wp, K = sim.warp(), sim.kernels("float32")
     model = batch.model
     N, F, n = q.shape
@@ -199,33 +221,36 @@ def frame_outputs(batch, q, qd, rest):
     rest2 = rest.reshape(rows, S)
     stiff2 = np.repeat(batch.stiffness, F, axis=0)
     mode = {"muscle": 0, "joint": 1}[batch.spring_mode]
-    m = sim.upload_model(model, "cpu", "float32")
+    m = sim.upload_model(model, device, "float32")
     energy = np.empty(rows, np.float32)
     hand = np.empty((rows, 3), np.float32)
-    chunk = min(rows, FRAME_CHUNK)
-    s = sim.make_scratch("float32", chunk, n, "cpu")
+    cuda = str(device).startswith("cuda")
+    chunk = min(rows, FRAME_CHUNK_CUDA if cuda else FRAME_CHUNK)
+    s = sim.make_scratch("float32", chunk, n, device)
     for lo in range(0, rows, chunk):
         hi = min(rows, lo + chunk)
 
-        def arr(a):
-            return sim.to_device(a[lo:hi].astype(np.float32), K.types.scalar, "cpu")
+        def arr(a, lo=lo, hi=hi):
+            return sim.instance_array(a[lo:hi].astype(np.float32), K.types.scalar, device)
 
-        e_dev = wp.zeros(hi - lo, dtype=K.types.scalar, device="cpu")
-        h_dev = wp.zeros(hi - lo, dtype=K.types.vec3, device="cpu")
+        e_dev = wp.zeros(hi - lo, dtype=K.types.scalar, device=device)
+        h_dev = wp.zeros(hi - lo, dtype=K.types.vec3, device=device)
         sim.launch(K.step.frame_outputs, hi - lo,
-                   [m, arr(q2), arr(qd2), arr(rest2), arr(stiff2), mode, s, e_dev, h_dev], "cpu")
+                   [m, arr(q2), arr(qd2), arr(rest2), arr(stiff2), mode, s, e_dev, h_dev], device)
         energy[lo:hi] = e_dev.numpy()
         hand[lo:hi] = h_dev.numpy()
     return energy.reshape(N, F), hand.reshape(N, F, 3)
 
 
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
-                          ground=None, width: int = DEFAULT_WIDTH) -> np.ndarray:
+                          ground=None, width: int | None = None,
+                          device: str = "cpu") -> np.ndarray:
     """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
     (with ``ground``, anchors at the world origin, not moved)."""
-    wp = sim.warp()
+    sim.warp()  # initialises Warp
     from warp_ep.kernels import get_simd_kernels
 
+    width = default_width(device) if width is None else width
     K = get_simd_kernels(width)
     L, S_ = K.lanes, K.simd
     q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -235,25 +260,23 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 
     def lanes(values, shape):
         values = np.broadcast_to(np.asarray(values, dtype=float), shape)
-        return wp.array(to_lanes(values, width), dtype=L.lane, device="cpu")
+        return lane_array(values, width, L.lane, device)
 
     p = S_.LaneParams()
-    p.joint_rot_identity = wp.array(
-        np.array([np.allclose(r, np.eye(3), atol=0.0) for r in model.joint_rot], np.int32),
-        dtype=wp.int32, device="cpu")
+    p.joint_rot_identity = _joint_rot_identity(model, device)
     p.stiffness, p.damping = lanes(stiffness, (M, S)), lanes(damping, (M, S))
     p.spring_mode = {"muscle": 0, "joint": 1}[spring_mode]
     x = S_.LaneState()
     x.q, x.qd, x.rest = lanes(q, (M, n)), lanes(qd, (M, n)), lanes(rest, (M, S))
-    s = _lane_scratch(K, groups, n)
+    s = _lane_scratch(K, groups, n, device)
     sim.launch(K.step.accelerations, groups,
-               [sim.upload_model(model, "cpu", "float32"), p, x,
-                lane_contact(K, ground, model, M), s], "cpu")
-    return from_lanes(s.qdd.numpy(), M)
+               [sim.upload_model(model, device, "float32"), p, x,
+                lane_contact(K, ground, model, M, device), s], device)
+    return from_lanes(sim.to_numpy(s.qdd), M)
 
 
-def _lane_scratch(K, groups: int, n: int):
-    wp, L = sim.warp(), K.lanes
+def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
+    L = K.lanes
     s = K.simd.LaneScratch()
     for name, dtype in (("rot", L.lane33), ("pos", L.lane3), ("s_top", L.lane3),
                         ("s_bottom", L.lane3), ("vel_w", L.lane3), ("vel_v", L.lane3),
@@ -262,5 +285,5 @@ def _lane_scratch(K, groups: int, n: int):
                         ("u_top", L.lane3), ("u_bottom", L.lane3), ("d_inv", L.lane),
                         ("u", L.lane), ("acc_w", L.lane3), ("acc_v", L.lane3), ("f_n", L.lane3),
                         ("f_f", L.lane3), ("tau", L.lane), ("qdd", L.lane)):
-        setattr(s, name, wp.zeros((groups, n), dtype=dtype, device="cpu"))
+        setattr(s, name, sim.instance_zeros((groups, n), dtype, device))
     return s

@@ -63,9 +63,16 @@ def check_device(device: str) -> str:
 
 
 def to_device(values, dtype, device: str):
-    """NumPy -> Warp array (contiguous copy)."""
+    """NumPy -> Warp array (contiguous copy). Where the trailing axes are the components of a
+    vector or matrix ``dtype``, the array's shape is the leading ones (stated, because Warp
+    would otherwise also swallow leading axes of length 1 into a 1-component dtype)."""
     wp = warp()
-    return wp.array(np.ascontiguousarray(values), dtype=dtype, device=device)
+    values = np.ascontiguousarray(values)
+    components = tuple(getattr(dtype, "_shape_", ()))
+    if components and values.shape[values.ndim - len(components):] == components:
+        return wp.array(values, dtype=dtype, shape=values.shape[:values.ndim - len(components)],
+                        device=device)
+    return wp.array(values, dtype=dtype, device=device)
 
 
 # ---- memory layout of per-instance arrays -----------------------------------------------------

@@ -1,0 +1,110 @@
+"""The lane kernel on CUDA against the scalar (thread) kernel, side by side in one process.
+
+On the GPU machine:   python tests/gpu/bench_lanes.py [--model humanoid] [--width 1 --width 2]
+CPU smoke test:       python tests/gpu/bench_lanes.py --device cpu --batch 16 --steps 20 --width 8
+
+One JSON line per (model, batch, kernel): "scalar" is kernels/step.py (one instance per thread,
+dense 6x6 world-frame ABA, the device's default layout), "lanes_W" is kernels/simd_step.py with W
+instances per thread (21-entry symmetric inertias, 3x3 rotations; one thread per instance at
+W = 1). Timed as ``warp-ep bench`` (warp_ep.bench): the whole simulate call (rest lengths,
+uploads, the launch, read-back, energy of the two recorded frames) after a 10-step warm-up that
+excludes compilation, median of --repeats. On CUDA a "kernel_info" line per kernel: registers
+per thread and spilled (local) bytes.
+"""
+
+import argparse
+import json
+import statistics
+import time
+
+import warp_ep.simd as simd_module
+from warp_ep import simulator as sim
+from warp_ep.batch import simulate
+from warp_ep.bench import bench_batch, bench_ground
+from warp_ep.models import get_model
+
+
+def timed(run, repeats):
+    run(10)  # compile and warm up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(None)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+default_launch = sim.launch
+
+
+def launcher(block_dim):
+    """simulator.launch with ``block_dim`` threads per block."""
+    def launch(kernel, dim, inputs, device):
+        sim.warp().launch(kernel, dim=dim, inputs=inputs, device=device, block_dim=block_dim)
+    return launch
+
+
+def kernel_info(device, widths):
+    from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
+
+    from warp_ep.kernels import get_simd_kernels
+
+    info = {"kernel_info": True, "device": device}
+    kernels = {"scalar": sim.kernels("float32").step.simulate}
+    for w in widths:
+        kernels[f"lanes_{w}"] = get_simd_kernels(w).step.simulate
+    for name, kernel in kernels.items():
+        try:
+            info[name] = get_cuda_kernel_properties(kernel, device, 128)
+        except Exception as err:  # informative only
+            info[name] = repr(err)
+    return info
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--model", action="append")
+    ap.add_argument("--batch", type=int, action="append")
+    ap.add_argument("--width", type=int, action="append")
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--device", default="cuda")
+    ap.add_argument("--block-dim", type=int, action="append",
+                    help="threads per CUDA block of the simulate launches (default: Warp's 256)")
+    args = ap.parse_args()
+    models = args.model or ["humanoid", "humanoid-walk"]
+    batches = args.batch or [8192, 32768, 131072]
+    widths = args.width or [1, 2]
+    dt = 1e-3
+    for name in models:
+        model = get_model(name)
+        ground = bench_ground(model)
+        for N in batches:
+            batch = bench_batch(model, N, seed=0)
+            cases = [("scalar", "scalar", None, None)] + [
+                (f"lanes_{w}", "simd", w, b) for w in widths for b in (args.block_dim or [None])]
+            for label, kernel, width, block_dim in cases:
+                if block_dim is not None:
+                    label = f"{label}_block_{block_dim}"
+                    sim.launch = launcher(block_dim)
+                else:
+                    sim.launch = default_launch
+                if width is not None:  # the CPU path reads DEFAULT_WIDTH, CUDA CUDA_WIDTH
+                    simd_module.CUDA_WIDTH = simd_module.DEFAULT_WIDTH = width
+
+                def run(steps, kernel=kernel, batch=batch, ground=ground):
+                    steps = steps or args.steps
+                    simulate(batch, duration=steps * dt, dt=dt, record_every=steps,
+                             device=args.device, ground=ground, kernel=kernel)
+
+                seconds = timed(run, args.repeats)
+                print(json.dumps({"model": name, "device": args.device, "batch": N,
+                                  "steps": args.steps, "kernel": label, "seconds": seconds,
+                                  "instance_steps_per_s": N * args.steps / seconds}),
+                      flush=True)
+    if args.device.startswith("cuda"):
+        print(json.dumps(kernel_info(args.device, widths)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
