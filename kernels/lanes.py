@@ -110,6 +110,73 @@ def make_lanes(width: int) -> SimpleNamespace:
         c = lane(f32(COS0)) + mul(h2, c)
         return f32(2.0) * mul(s, c), mul(c - s, c + s)
 
+    # ---- scratch storage: one lane per array element ---------------------------------------
+    # Scratch arrays are [group, body, component] of lanes, so that on a GPU (one lane, group
+    # axis innermost in memory, warp_ep/simd.py) neighbouring threads read neighbouring floats
+    # of every component, and on the CPU (group axis outermost) a lane3 / lane33 / lane_inertia
+    # sits in memory exactly as the matrix would. Written out, not looped: Warp unrolls loops
+    # of at most 16 iterations, and a rolled loop would index the matrix at run time.
+    Comp = wp.array3d(dtype=lane)
+
+    @wp.func
+    def load3(a: Comp, g: int, b: int):
+        return wp.matrix_from_rows(a[g, b, 0], a[g, b, 1], a[g, b, 2])
+
+    @wp.func
+    def store3(a: Comp, g: int, b: int, v: lane3):
+        a[g, b, 0] = v[0]
+        a[g, b, 1] = v[1]
+        a[g, b, 2] = v[2]
+
+    @wp.func
+    def load33(a: Comp, g: int, b: int):
+        return wp.matrix_from_rows(a[g, b, 0], a[g, b, 1], a[g, b, 2], a[g, b, 3], a[g, b, 4],
+                                   a[g, b, 5], a[g, b, 6], a[g, b, 7], a[g, b, 8])
+
+    @wp.func
+    def store33(a: Comp, g: int, b: int, R: lane33):
+        a[g, b, 0] = R[0]
+        a[g, b, 1] = R[1]
+        a[g, b, 2] = R[2]
+        a[g, b, 3] = R[3]
+        a[g, b, 4] = R[4]
+        a[g, b, 5] = R[5]
+        a[g, b, 6] = R[6]
+        a[g, b, 7] = R[7]
+        a[g, b, 8] = R[8]
+
+    @wp.func
+    def load_inertia(a: Comp, g: int, b: int):
+        return wp.matrix_from_rows(
+            a[g, b, 0], a[g, b, 1], a[g, b, 2], a[g, b, 3], a[g, b, 4], a[g, b, 5], a[g, b, 6],
+            a[g, b, 7], a[g, b, 8], a[g, b, 9], a[g, b, 10], a[g, b, 11], a[g, b, 12],
+            a[g, b, 13], a[g, b, 14], a[g, b, 15], a[g, b, 16], a[g, b, 17], a[g, b, 18],
+            a[g, b, 19], a[g, b, 20])
+
+    @wp.func
+    def store_inertia(a: Comp, g: int, b: int, I: lane_inertia):
+        a[g, b, 0] = I[0]
+        a[g, b, 1] = I[1]
+        a[g, b, 2] = I[2]
+        a[g, b, 3] = I[3]
+        a[g, b, 4] = I[4]
+        a[g, b, 5] = I[5]
+        a[g, b, 6] = I[6]
+        a[g, b, 7] = I[7]
+        a[g, b, 8] = I[8]
+        a[g, b, 9] = I[9]
+        a[g, b, 10] = I[10]
+        a[g, b, 11] = I[11]
+        a[g, b, 12] = I[12]
+        a[g, b, 13] = I[13]
+        a[g, b, 14] = I[14]
+        a[g, b, 15] = I[15]
+        a[g, b, 16] = I[16]
+        a[g, b, 17] = I[17]
+        a[g, b, 18] = I[18]
+        a[g, b, 19] = I[19]
+        a[g, b, 20] = I[20]
+
     # ---- 3-vectors ----------------------------------------------------------------------------
     @wp.func
     def v3(x: lane, y: lane, z: lane):
@@ -298,6 +365,8 @@ def make_lanes(width: int) -> SimpleNamespace:
 
     return SimpleNamespace(
         width=W, lane=lane, ilane=ilane, lane3=lane3, lane33=lane33, lane_inertia=lane_inertia,
+        Comp=Comp, load3=load3, store3=store3, load33=load33, store33=store33,
+        load_inertia=load_inertia, store_inertia=store_inertia,
         vec3=vec3, mat33=mat33, mul=mul, fma=fma, sqrt=sqrt, sincos=sincos, v3=v3,
         broadcast3=broadcast3,
         scale3=scale3, dot3=dot3, dot3_const=dot3_const, cross3=cross3, identity33=identity33,

@@ -40,25 +40,27 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     @wp.struct
     class LaneScratch:
-        rot: wp.array2d(dtype=lane33)  # body world rotation
-        pos: wp.array2d(dtype=lane3)  # body world origin
-        s_top: wp.array2d(dtype=lane3)  # motion subspace S_b = (s_top, s_bottom)
-        s_bottom: wp.array2d(dtype=lane3)
-        vel_w: wp.array2d(dtype=lane3)  # body spatial velocity v_b = (vel_w, vel_v)
-        vel_v: wp.array2d(dtype=lane3)
-        bias_w: wp.array2d(dtype=lane3)  # velocity-product acceleration c_b
-        bias_v: wp.array2d(dtype=lane3)
-        art_inertia: wp.array2d(dtype=lane_inertia)  # children's share of I^A_b
-        art_n: wp.array2d(dtype=lane3)  # children's share of p^A_b
-        art_f: wp.array2d(dtype=lane3)
-        u_top: wp.array2d(dtype=lane3)  # U_b = I^A_b S_b
-        u_bottom: wp.array2d(dtype=lane3)
+        # [group, body, component] arrays of lanes (L.Comp; read and written through
+        # L.load3 / L.store3 and their 3x3 and inertia versions), [group, body] for one number
+        rot: L.Comp  # body world rotation
+        pos: L.Comp  # body world origin
+        s_top: L.Comp  # motion subspace S_b = (s_top, s_bottom)
+        s_bottom: L.Comp
+        vel_w: L.Comp  # body spatial velocity v_b = (vel_w, vel_v)
+        vel_v: L.Comp
+        bias_w: L.Comp  # velocity-product acceleration c_b
+        bias_v: L.Comp
+        art_inertia: L.Comp  # children's share of I^A_b
+        art_n: L.Comp  # children's share of p^A_b
+        art_f: L.Comp
+        u_top: L.Comp  # U_b = I^A_b S_b
+        u_bottom: L.Comp
         d_inv: wp.array2d(dtype=lane)  # 1 / (S_b . U_b)
         u: wp.array2d(dtype=lane)  # tau_b - S_b . p^A_b
-        acc_w: wp.array2d(dtype=lane3)  # body spatial acceleration a_b
-        acc_v: wp.array2d(dtype=lane3)
-        f_n: wp.array2d(dtype=lane3)  # external spatial force on body b (springs)
-        f_f: wp.array2d(dtype=lane3)
+        acc_w: L.Comp  # body spatial acceleration a_b
+        acc_v: L.Comp
+        f_n: L.Comp  # external spatial force on body b (springs)
+        f_f: L.Comp
         tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
         qdd: wp.array2d(dtype=lane)
 
@@ -112,8 +114,8 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             frame_rot = L.broadcast33(m.joint_rot[b])
             frame_pos = L.broadcast3(m.joint_pos[b])
             if parent >= 0:
-                parent_rot = s.rot[g, parent]
-                frame_pos = s.pos[g, parent] + L.rotate_const(parent_rot, m.joint_pos[b])
+                parent_rot = L.load33(s.rot, g, parent)
+                frame_pos = L.load3(s.pos, g, parent) + L.rotate_const(parent_rot, m.joint_pos[b])
                 if p.joint_rot_identity[b] != 0:
                     frame_rot = parent_rot
                 else:
@@ -121,21 +123,21 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             axis = L.rotate_const(frame_rot, m.joint_axis[b])
             if m.joint_type[b] == 0:
                 sn, c = L.sincos(q[g, b])
-                s.rot[g, b] = L.matmul33(frame_rot, L.axis_angle(m.joint_axis[b], c, sn))
-                s.pos[g, b] = frame_pos
-                s.s_top[g, b] = axis
-                s.s_bottom[g, b] = L.cross3(frame_pos, axis)
+                L.store33(s.rot, g, b, L.matmul33(frame_rot, L.axis_angle(m.joint_axis[b], c, sn)))
+                L.store3(s.pos, g, b, frame_pos)
+                L.store3(s.s_top, g, b, axis)
+                L.store3(s.s_bottom, g, b, L.cross3(frame_pos, axis))
             else:
-                s.rot[g, b] = frame_rot
-                s.pos[g, b] = frame_pos + L.scale3(axis, q[g, b])
-                s.s_top[g, b] = lane3()
-                s.s_bottom[g, b] = axis
+                L.store33(s.rot, g, b, frame_rot)
+                L.store3(s.pos, g, b, frame_pos + L.scale3(axis, q[g, b]))
+                L.store3(s.s_top, g, b, lane3())
+                L.store3(s.s_bottom, g, b, axis)
 
     @wp.func
     def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
         if body < 0:
             return L.broadcast3(point)
-        return s.pos[g, body] + L.rotate_const(s.rot[g, body], point)
+        return L.load3(s.pos, g, body) + L.rotate_const(L.load33(s.rot, g, body), point)
 
     contacts = make_simd_contacts(L, ModelArrays, LaneScratch, world_point)
     LaneContact = contacts.LaneContact
@@ -147,19 +149,19 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             w = lane3()
             v = lane3()
             if parent >= 0:
-                w = s.vel_w[g, parent]
-                v = s.vel_v[g, parent]
-            joint_w = L.scale3(s.s_top[g, b], qd[g, b])
-            joint_v = L.scale3(s.s_bottom[g, b], qd[g, b])
+                w = L.load3(s.vel_w, g, parent)
+                v = L.load3(s.vel_v, g, parent)
+            joint_w = L.scale3(L.load3(s.s_top, g, b), qd[g, b])
+            joint_v = L.scale3(L.load3(s.s_bottom, g, b), qd[g, b])
             w = w + joint_w
             v = v + joint_v
-            s.vel_w[g, b] = w
-            s.vel_v[g, b] = v
+            L.store3(s.vel_w, g, b, w)
+            L.store3(s.vel_v, g, b, v)
             bias_w, bias_v = L.cross_motion(w, v, joint_w, joint_v)
-            s.bias_w[g, b] = bias_w
-            s.bias_v[g, b] = bias_v
-            s.f_n[g, b] = lane3()
-            s.f_f[g, b] = lane3()
+            L.store3(s.bias_w, g, b, bias_w)
+            L.store3(s.bias_v, g, b, bias_v)
+            L.store3(s.f_n, g, b, lane3())
+            L.store3(s.f_f, g, b, lane3())
             s.tau[g, b] = lane()
 
     @wp.func
@@ -180,16 +182,17 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                 unit = L.scale3(delta, wp.cw_div(lane(f32(1.0)), length))
                 va = lane3()
                 if body_a >= 0:
-                    va = L.point_velocity(s.vel_w[g, body_a], s.vel_v[g, body_a], a)
-                vb = L.point_velocity(s.vel_w[g, body_b], s.vel_v[g, body_b], b)
+                    va = L.point_velocity(L.load3(s.vel_w, g, body_a),
+                                          L.load3(s.vel_v, g, body_a), a)
+                vb = L.point_velocity(L.load3(s.vel_w, g, body_b), L.load3(s.vel_v, g, body_b), b)
                 length_rate = L.dot3(unit, vb - va)
                 tension = L.mul(K, length - rest[g, k]) + L.mul(B, length_rate)
                 force_on_b = L.scale3(unit, -tension)
-                s.f_n[g, body_b] = s.f_n[g, body_b] + L.cross3(b, force_on_b)
-                s.f_f[g, body_b] = s.f_f[g, body_b] + force_on_b
+                L.store3(s.f_n, g, body_b, L.load3(s.f_n, g, body_b) + L.cross3(b, force_on_b))
+                L.store3(s.f_f, g, body_b, L.load3(s.f_f, g, body_b) + force_on_b)
                 if body_a >= 0:
-                    s.f_n[g, body_a] = s.f_n[g, body_a] - L.cross3(a, force_on_b)
-                    s.f_f[g, body_a] = s.f_f[g, body_a] - force_on_b
+                    L.store3(s.f_n, g, body_a, L.load3(s.f_n, g, body_a) - L.cross3(a, force_on_b))
+                    L.store3(s.f_f, g, body_a, L.load3(s.f_f, g, body_a) - force_on_b)
             else:
                 j = m.spring_dof[k]
                 s.tau[g, j] = s.tau[g, j] - L.mul(K, q[g, j] - rest[g, k]) - L.mul(B, qd[g, j])
@@ -199,57 +202,60 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
-            R = s.rot[g, b]
-            com = s.pos[g, b] + L.rotate_const(R, m.body_com[b])
+            R = L.load33(s.rot, g, b)
+            com = L.load3(s.pos, g, b) + L.rotate_const(R, m.body_com[b])
             inertia = L.rigid_inertia(m.body_mass[b], com, R, m.body_inertia[b])
-            w = s.vel_w[g, b]
-            v = s.vel_v[g, b]
+            w = L.load3(s.vel_w, g, b)
+            v = L.load3(s.vel_v, g, b)
             mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
             force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
-            force_n = force_n - s.f_n[g, b]
-            force_f = force_f - s.f_f[g, b]
+            force_n = force_n - L.load3(s.f_n, g, b)
+            force_f = force_f - L.load3(s.f_f, g, b)
             if m.has_children[b] != 0:
-                inertia = inertia + s.art_inertia[g, b]
-                force_n = force_n + s.art_n[g, b]
-                force_f = force_f + s.art_f[g, b]
-            S_top = s.s_top[g, b]
-            S_bottom = s.s_bottom[g, b]
+                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
+                force_n = force_n + L.load3(s.art_n, g, b)
+                force_f = force_f + L.load3(s.art_f, g, b)
+            S_top = L.load3(s.s_top, g, b)
+            S_bottom = L.load3(s.s_bottom, g, b)
             U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
             d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
             u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
-            s.u_top[g, b] = U_top
-            s.u_bottom[g, b] = U_bottom
+            L.store3(s.u_top, g, b, U_top)
+            L.store3(s.u_bottom, g, b, U_bottom)
             s.d_inv[g, b] = d_inv
             s.u[g, b] = u
             parent = m.parent[b]
             if parent >= 0:
                 inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
-                pass_n, pass_f = L.inertia_apply(inertia_a, s.bias_w[g, b], s.bias_v[g, b])
+                pass_n, pass_f = L.inertia_apply(inertia_a, L.load3(s.bias_w, g, b),
+                                                 L.load3(s.bias_v, g, b))
                 u_d = L.mul(u, d_inv)
                 pass_n = force_n + pass_n + L.scale3(U_top, u_d)
                 pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
                 if m.first_child[b] != 0:
-                    s.art_inertia[g, parent] = inertia_a
-                    s.art_n[g, parent] = pass_n
-                    s.art_f[g, parent] = pass_f
+                    L.store_inertia(s.art_inertia, g, parent, inertia_a)
+                    L.store3(s.art_n, g, parent, pass_n)
+                    L.store3(s.art_f, g, parent, pass_f)
                 else:
-                    s.art_inertia[g, parent] = s.art_inertia[g, parent] + inertia_a
-                    s.art_n[g, parent] = s.art_n[g, parent] + pass_n
-                    s.art_f[g, parent] = s.art_f[g, parent] + pass_f
+                    L.store_inertia(s.art_inertia, g, parent,
+                                    L.load_inertia(s.art_inertia, g, parent) + inertia_a)
+                    L.store3(s.art_n, g, parent, L.load3(s.art_n, g, parent) + pass_n)
+                    L.store3(s.art_f, g, parent, L.load3(s.art_f, g, parent) + pass_f)
         for b in range(m.n_dof):
             parent = m.parent[b]
             a_w = lane3()
             a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
             if parent >= 0:
-                a_w = s.acc_w[g, parent]
-                a_v = s.acc_v[g, parent]
-            a_w = a_w + s.bias_w[g, b]
-            a_v = a_v + s.bias_v[g, b]
-            qdd = L.mul(s.u[g, b] - L.dot3(s.u_top[g, b], a_w) - L.dot3(s.u_bottom[g, b], a_v),
+                a_w = L.load3(s.acc_w, g, parent)
+                a_v = L.load3(s.acc_v, g, parent)
+            a_w = a_w + L.load3(s.bias_w, g, b)
+            a_v = a_v + L.load3(s.bias_v, g, b)
+            qdd = L.mul(s.u[g, b] - L.dot3(L.load3(s.u_top, g, b), a_w)
+                        - L.dot3(L.load3(s.u_bottom, g, b), a_v),
                         s.d_inv[g, b])
             s.qdd[g, b] = qdd
-            s.acc_w[g, b] = a_w + L.scale3(s.s_top[g, b], qdd)
-            s.acc_v[g, b] = a_v + L.scale3(s.s_bottom[g, b], qdd)
+            L.store3(s.acc_w, g, b, a_w + L.scale3(L.load3(s.s_top, g, b), qdd))
+            L.store3(s.acc_v, g, b, a_v + L.scale3(L.load3(s.s_bottom, g, b), qdd))
 
     @wp.func
     def forward_dynamics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),

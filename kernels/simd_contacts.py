@@ -64,7 +64,7 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
         delta = lane(radius + c.offset) - L.dot3_const(c.normal, centre)
         depth = wp.max(delta, lane(f32(0.0)))  # delta where in contact, else 0
         point = centre - n3 * radius
-        v = L.point_velocity(s.vel_w[g, body], s.vel_v[g, body], point)
+        v = L.point_velocity(L.load3(s.vel_w, g, body), L.load3(s.vel_v, g, body), point)
         approach = lane(f32(1.0)) - c.damping * L.dot3_const(c.normal, v)
         normal_force = wp.max(L.mul(L.mul(depth, L.sqrt(depth)), approach)
                               * (scale * c.stiffness), lane(f32(0.0)))
@@ -115,8 +115,8 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
             for k in range(m.n_contacts):
                 normal_force, force, point = sphere_force(m, g, k, c, update, s)
                 body = m.contact_body[k]
-                s.f_n[g, body] = s.f_n[g, body] + L.cross3(point, force)
-                s.f_f[g, body] = s.f_f[g, body] + force
+                L.store3(s.f_n, g, body, L.load3(s.f_n, g, body) + L.cross3(point, force))
+                L.store3(s.f_f, g, body, L.load3(s.f_f, g, body) + force)
 
     return SimpleNamespace(LaneContact=LaneContact, sphere_force=sphere_force,
                            apply_contacts=apply_contacts)

@@ -112,7 +112,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         """1 in the lanes whose body fall_body has its origin below fall_height."""
         fallen = ilane()
         if p.fall_body >= 0:
-            height = s.pos[g, p.fall_body][2]
+            height = s.pos[g, p.fall_body, 2]
             for l in range(W):
                 if height[l] < p.fall_height:
                     fallen[l] = 1

@@ -276,14 +276,15 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 
 
 def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
+    """The LaneScratch of ``groups`` groups: [group, body, component] lanes for 3-vectors (3),
+    rotations (9) and inertias (21), [group, body] lanes for single numbers."""
     L = K.lanes
     s = K.simd.LaneScratch()
-    for name, dtype in (("rot", L.lane33), ("pos", L.lane3), ("s_top", L.lane3),
-                        ("s_bottom", L.lane3), ("vel_w", L.lane3), ("vel_v", L.lane3),
-                        ("bias_w", L.lane3), ("bias_v", L.lane3),
-                        ("art_inertia", L.lane_inertia), ("art_n", L.lane3), ("art_f", L.lane3),
-                        ("u_top", L.lane3), ("u_bottom", L.lane3), ("d_inv", L.lane),
-                        ("u", L.lane), ("acc_w", L.lane3), ("acc_v", L.lane3), ("f_n", L.lane3),
-                        ("f_f", L.lane3), ("tau", L.lane), ("qdd", L.lane)):
-        setattr(s, name, sim.instance_zeros((groups, n), dtype, device))
+    components = {"rot": 9, "art_inertia": 21, "d_inv": 0, "u": 0, "tau": 0, "qdd": 0}
+    for name in ("rot", "pos", "s_top", "s_bottom", "vel_w", "vel_v", "bias_w", "bias_v",
+                 "art_inertia", "art_n", "art_f", "u_top", "u_bottom", "d_inv", "u", "acc_w",
+                 "acc_v", "f_n", "f_f", "tau", "qdd"):
+        k = components.get(name, 3)
+        shape = (groups, n, k) if k else (groups, n)
+        setattr(s, name, sim.instance_zeros(shape, L.lane, device))
     return s
