@@ -14,6 +14,8 @@ the padding, so padded lanes are never written out.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from . import simulator as sim
@@ -25,7 +27,8 @@ DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (d
 CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
 FRAME_CHUNK_CUDA = 1 << 16
 # "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread) only where it was
-# measured faster than the scalar kernel (docs/performance.md)
+# measured faster than the scalar kernel (docs/performance.md); the environment variable
+# WARP_EP_CUDA_AUTO=simd|scalar overrides it (benchmarks of whole sweeps)
 AUTO_ON_CUDA = False
 FRAME_CHUNK = 2048  # instance-frames per frame_outputs launch (bounds its scratch memory)
 
@@ -58,13 +61,20 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
     return None
 
 
+def _auto_on_cuda() -> bool:
+    override = os.environ.get("WARP_EP_CUDA_AUTO", "")
+    if override not in ("", "simd", "scalar"):
+        raise InputError("WARP_EP_CUDA_AUTO", override, "must be 'simd', 'scalar' or unset")
+    return AUTO_ON_CUDA if not override else override == "simd"
+
+
 def choose_kernel(kernel: str, batch, **options) -> str:
     """"scalar" or "simd" for ``kernel``; an explicit "simd" that cannot run is an error."""
     check_kernel(kernel)
     if kernel == "scalar":
         return kernel
     cuda = str(options.get("device", "cpu")).startswith("cuda")
-    if kernel == "auto" and cuda and not AUTO_ON_CUDA:
+    if kernel == "auto" and cuda and not _auto_on_cuda():
         return "scalar"
     reason = unsupported_reason(batch, **options)
     if reason is None:
