@@ -163,10 +163,11 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     r = S_.LaneRecorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
-    nan_frames = np.full((N, n_frames, n), np.nan)
-    r.q, r.qd = lanes(nan_frames), lanes(nan_frames)
-    r.rest = lanes(np.full((N, n_frames, S), np.nan))
-    r.contact_force = lanes(np.full((N, n_frames, model.n_contacts), np.nan))
+    def nan_frames(k):  # filled on the device: no host arrays of the recorder's size
+        return sim.instance_zeros((groups, n_frames, k), L.lane, device, fill=float("nan"))
+
+    r.q, r.qd, r.rest = nan_frames(n), nan_frames(n), nan_frames(S)
+    r.contact_force = nan_frames(model.n_contacts)
 
     s = _lane_scratch(K, groups, n, device)
 
@@ -184,7 +185,10 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
         return from_lanes(sim.to_numpy(array), N)
 
     q, qd, rest = back(r.q), back(r.qd), back(r.rest)
-    energy, hand = frame_outputs(batch, q, qd, rest, device)
+    if width == 1:  # the recorder's lanes are plain floats: energy and hand where they lie
+        energy, hand = recorded_frame_outputs(batch, r, device)
+    else:
+        energy, hand = frame_outputs(batch, q, qd, rest, device)
     return {"q": q, "qd": qd, "hand": hand, "energy": energy,
             "contact_force": back(r.contact_force), "status": back(x.status),
             "qd_final": back(x.qd), "ep_index": back(x.ep_index),
@@ -217,6 +221,32 @@ def lane_contact(K, ground, model, N: int, device: str = "cpu"):
     c.anchored = sim.instance_zeros((groups, n_c), L.ilane, device)
     c.normal_force = sim.instance_zeros((groups, n_c), L.lane, device)
     return c
+
+
+def _float_view(lanes):
+    """A one-lane array (W = 1) seen as float32: the same memory, shape and strides. The caller
+    keeps ``lanes`` alive while the view is used."""
+    return sim.warp().array(ptr=lanes.ptr, dtype=sim.warp().float32, shape=lanes.shape,
+                            strides=lanes.strides, device=lanes.device)
+
+
+def recorded_frame_outputs(batch, r, device: str):
+    """:func:`frame_outputs` for a one-lane recorder ``r``, computed from the recorded frames on
+    the device, one launch per frame (no copies of the frames through the host)."""
+    K = sim.kernels("float32")
+    model, N = batch.model, len(batch)
+    F = r.q.shape[1]
+    q, qd, rest = (_float_view(a) for a in (r.q, r.qd, r.rest))
+    stiffness = sim.instance_array(batch.stiffness.astype(np.float32), K.types.scalar, device)
+    mode = {"muscle": 0, "joint": 1}[batch.spring_mode]
+    m = sim.upload_model(model, device, "float32")
+    s = sim.make_scratch("float32", N, model.n_dof, device)
+    energy = sim.instance_zeros((N, F), K.types.scalar, device)
+    hand = sim.instance_zeros((N, F), K.types.vec3, device)
+    for f in range(F):
+        sim.launch(K.step.frame_outputs, N, [m, q[:, f], qd[:, f], rest[:, f], stiffness, mode,
+                                             s, energy[:, f], hand[:, f]], device)
+    return sim.to_numpy(energy), sim.to_numpy(hand)
 
 
 def frame_outputs(batch, q, qd, rest, device: str = "cpu"):
