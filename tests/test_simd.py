@@ -246,6 +246,9 @@ def test_bench_names_the_kernel_that_ran():
     assert rk4["kernel"] == "scalar"
     two = bench_case("arm3", batch=20, steps=20, repeats=1, workers=2, kernel="simd")
     assert two["kernel"] == "simd" and two["pool_seconds"] >= two["seconds"] > 0
+    for case in (fast, rk4, two):  # the time-stepping launches are part of the whole call
+        assert 0 < case["kernel_seconds"] < case["seconds"]
+        assert case["kernel_instance_steps_per_s"] > case["instance_steps_per_s"]
     with pytest.raises(InputError, match="kernel"):
         bench_case("arm3", batch=20, steps=20, repeats=1, kernel="gpu")
 

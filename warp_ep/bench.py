@@ -12,8 +12,12 @@ With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` 
 (:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
 against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
 rollout records the state of every step; warp_ep records only the final frame here.
-``kernel`` picks the CPU kernel (``auto``: the SIMD fast path of :mod:`warp_ep.simd` where it
-applies, e.g. the fixed-base humanoid in float32 with Euler; else the scalar kernel).
+``kernel`` picks the kernel (``auto``: the lane fast path of :mod:`warp_ep.simd` where it
+applies and was measured faster, e.g. the fixed-base humanoid in float32 with Euler on the CPU;
+else the scalar kernel). Besides the whole call, ``kernel_seconds`` times only the time-stepping
+launches (device synchronised before and after each), so that ``kernel_instance_steps_per_s``
+separates the kernel's rate from the set-up (rest lengths, uploads, read-back, energy of the
+recorded frames), which dominates short GPU runs.
 """
 
 from __future__ import annotations
@@ -23,9 +27,11 @@ import multiprocessing
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 
 import numpy as np
 
+from . import simulator as sim
 from .batch import Batch, simulate
 from .models import get_model
 from .simd import choose_kernel
@@ -45,14 +51,40 @@ def bench_ground(model):
     return Ground() if model.meta.get("base") == "planar" else None
 
 
-def _timed_run(args) -> float:
+def _timed_run(args) -> tuple[float, float]:
+    """(seconds of the whole simulate call, seconds of its time-stepping launches)."""
     model_name, batch_slice, steps, dt, precision, integrator, device, kernel = args
     model = get_model(model_name)
     batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
-    t0 = time.perf_counter()
-    simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
-             integrator=integrator, device=device, ground=bench_ground(model), kernel=kernel)
-    return time.perf_counter() - t0
+    with _kernel_timer(device) as kernel_times:
+        t0 = time.perf_counter()
+        simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
+                 integrator=integrator, device=device, ground=bench_ground(model), kernel=kernel)
+        seconds = time.perf_counter() - t0
+    return seconds, sum(kernel_times)
+
+
+@contextmanager
+def _kernel_timer(device: str):
+    """Collects the wall time of every ``simulate`` kernel launch (scalar or lane kernel) made
+    through simulator.launch inside the block; the device is synchronised around each."""
+    wp = sim.warp()
+    launch, times = sim.launch, []
+
+    def timed_launch(kernel, dim, inputs, launch_device):
+        if not kernel.key.endswith("__simulate"):
+            return launch(kernel, dim, inputs, launch_device)
+        wp.synchronize_device(launch_device)
+        t0 = time.perf_counter()
+        launch(kernel, dim, inputs, launch_device)
+        wp.synchronize_device(launch_device)
+        times.append(time.perf_counter() - t0)
+
+    sim.launch = timed_launch
+    try:
+        yield times
+    finally:
+        sim.launch = launch
 
 
 def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *,
@@ -75,18 +107,22 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
             times, pool_times = [], []
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                times.append(max(pool.map(_timed_run, jobs)))  # the workers run at once
+                runs = list(pool.map(_timed_run, jobs))  # the workers run at once
+                times.append(tuple(max(column) for column in zip(*runs)))  # the slowest
                 pool_times.append(time.perf_counter() - t0)
     else:
         job = (model_name, (0, batch), steps, dt, precision, integrator, device, kernel)
         _timed_run((*job[:2], 10, *job[3:]))  # compile and warm up
         times = [_timed_run(job) for _ in range(repeats)]
-    elapsed = statistics.median(times)
+    elapsed = statistics.median(t[0] for t in times)
+    kernel_elapsed = statistics.median(t[1] for t in times)
     result = {"model": model_name, "device": device, "batch": batch, "steps": steps,
               "contacts": bench_ground(model) is not None,
               "workers": workers, "precision": precision, "integrator": integrator,
               "kernel": kernel, "dt": dt,
-              "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed}
+              "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed,
+              "kernel_seconds": kernel_elapsed,
+              "kernel_instance_steps_per_s": batch * steps / kernel_elapsed}
     if workers > 1 and device == "cpu":
         result["pool_seconds"] = statistics.median(pool_times)
     if vs_mujoco:
