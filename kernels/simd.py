@@ -5,10 +5,10 @@ written once more over the lane algebra of lanes.py: Warp vectors cannot hold ve
 scalar kernel's vec3 / mat66 code cannot be instantiated with a lane as its scalar, and a
 source-to-source generator would be larger than this file. Kept to the subset the benchmarks and
 plain reaches use: float32, semi-implicit Euler, revolute and prismatic joints, muscle or joint
-springs, ground contact with stiction (simd_contacts.py), the Eq. 8 ramp and the
-||q - q_EP|| < tol EP schedule, per-lane divergence and falls; no gait rule, pushes, hold
-times, cyclic schedules or free cylinder (warp_ep/simd.py checks this, and tests/test_simd.py
-holds every part to the scalar path).
+springs, ground contact with stiction (simd_contacts.py), the Eq. 8 ramp, the
+||q - q_EP|| < tol EP schedule, EP hold times, cyclic schedules and push-offs (simd_step.py),
+the floating origin, per-lane divergence and falls; no free cylinder, boxes or RK4
+(warp_ep/simd.py checks this, and tests/test_simd.py holds every part to the scalar path).
 
 Per step, with the same equations as the scalar kernel (see those files for their derivation):
 forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
@@ -79,6 +79,15 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         max_speed: f32
         fall_body: int  # body whose origin height decides FALLEN (-1: never)
         fall_height: f32
+        ep_hold_steps: wp.array2d(dtype=ilane)  # [group, ep] >0: switch after this many steps
+        cycle_start: wp.array(dtype=ilane)  # EP after the last one (>= 0: a cyclic gait)
+        push_contact: wp.array2d(dtype=ilane)  # [group, ep] touchdown that fires a push
+        push_spring: wp.array2d(dtype=ilane)  # [group, ep] spring the push lengthens
+        push_amount: wp.array(dtype=lane)  # m added to that rest length during a push
+        push_steps: wp.array(dtype=ilane)  # duration of a push, steps
+        recentre_dof: int  # floating origin along this world slide (-1: none; step.py)
+        recentre_span: f32  # m, the origin moves by this much at a time
+        recentre_axis: L.vec3  # the slide's world axis
 
     @wp.struct
     class LaneState:
@@ -94,6 +103,9 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         ep_start_step: wp.array2d(dtype=ilane)  # [group, ep]
         step: wp.array(dtype=wp.int32)  # steps taken by the group's running lanes
         status: wp.array(dtype=ilane)
+        push_left: wp.array(dtype=ilane)  # steps left of the push in force
+        push_fired: wp.array(dtype=ilane)  # 1 once the current EP's push has fired
+        origin: wp.array(dtype=lane)  # floating origin: the slide's shift so far, m
 
     @wp.struct
     class LaneRecorder:

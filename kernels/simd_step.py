@@ -1,10 +1,12 @@
 """The SIMD fast path's time step: step.py's schedule and integrator over lanes of W instances.
 
 Per step and lane, as step.simulate: the Eq. 8 ramp ``l_r = l_from + (l_EP - l_from) min((r + 1)
-/ T, 1)``, qdd by the lane ABA (simd.py), semi-implicit Euler ``qd += dt qdd, q += dt qd``,
-the divergence test (non-finite state or |qd| > max_speed), the switch to the next EP once
-``||q - q_EP|| < tol``, and a frame every ``every`` steps. The bookkeeping that differs between
-lanes (counters, EP switches, status) runs as short loops over the W lanes; the physics is
+/ T, 1)`` plus the push-off in force, qdd by the lane ABA (simd.py), semi-implicit Euler
+``qd += dt qdd, q += dt qd``, the floating origin, the divergence test (non-finite state or
+|qd| > max_speed), the push-off fired by its touchdown, the switch to the next EP once
+``||q - q_EP|| < tol`` (or once its hold time has passed), after the last EP to cycle_start,
+and a frame every ``every`` steps. The bookkeeping that differs between lanes (counters, EP
+switches, pushes, origin shifts, status) runs as short loops over the W lanes; the physics is
 elementwise. A group whose lanes have all stopped returns.
 """
 
@@ -38,8 +40,9 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return out
 
     @wp.func
-    def update_rest_lengths(m: ModelArrays, x: LaneState, g: int):
-        """Eq. 8 ramp of every lane towards its current EP."""
+    def update_rest_lengths(m: ModelArrays, p: LaneParams, x: LaneState, g: int):
+        """step.update_rest_lengths: Eq. 8 ramp of every lane towards its current EP, plus a
+        push-off in the lanes where one is in force."""
         ramp_step = x.ramp_step[g]
         steps_done = lane()
         for l in range(W):
@@ -48,6 +51,71 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         for k in range(m.n_springs):
             start = x.ramp_from[g, k]
             x.rest[g, k] = start + L.mul(x.ramp_to[g, k] - start, frac)
+        push_left = x.push_left[g]
+        ep_index = x.ep_index[g]
+        for l in range(W):  # the pushed spring differs between lanes
+            if push_left[l] > 0:
+                k = p.push_spring[g, ep_index[l]][l]
+                if k >= 0:
+                    rest = x.rest[g, k]
+                    rest[l] = rest[l] + p.push_amount[g][l]
+                    x.rest[g, k] = rest
+
+    @wp.func
+    def update_push(p: LaneParams, x: LaneState, c: LaneContact, g: int, running: ilane):
+        """step.update_push per running lane: when the current EP's push contact touches the
+        ground, the push spring's rest length is set larger for push_steps steps."""
+        push_left = x.push_left[g]
+        push_fired = x.push_fired[g]
+        ep_index = x.ep_index[g]
+        for l in range(W):
+            if running[l] != 0:
+                if push_left[l] > 0:
+                    push_left[l] = push_left[l] - 1
+                k = p.push_contact[g, ep_index[l]][l]
+                if k >= 0 and push_fired[l] == 0:
+                    if c.normal_force[g, k][l] > f32(0.0):
+                        push_fired[l] = 1
+                        push_left[l] = p.push_steps[g][l]
+        x.push_left[g] = push_left
+        x.push_fired[g] = push_fired
+
+    @wp.func
+    def recentre(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, g: int,
+                 running: ilane):
+        """step.recentre per running lane: once the slide passes +-recentre_span, move that
+        lane's origin by the span along the slide (the slide and its anchors move back)."""
+        d = p.recentre_dof
+        if d >= 0:
+            q = x.q[g, d]
+            origin = x.origin[g]
+            span = p.recentre_span
+            for l in range(W):
+                shift = f32(0.0)
+                if running[l] != 0:
+                    if q[l] > span:
+                        shift = span
+                    elif q[l] < -span:
+                        shift = -span
+                if shift != f32(0.0):
+                    q[l] = q[l] - shift
+                    origin[l] = origin[l] + shift
+                    if c.enabled != 0:
+                        for k in range(m.n_contacts):
+                            anchor = c.anchor[g, k]
+                            for comp in range(3):
+                                anchor[comp, l] = anchor[comp, l] - shift * p.recentre_axis[comp]
+                            c.anchor[g, k] = anchor
+            x.q[g, d] = q
+            x.origin[g] = origin
+
+    @wp.func
+    def with_origin(p: LaneParams, x: LaneState, g: int, j: int):
+        """Coordinate j with what the floating origin took off it (step.slide_offset)."""
+        q = x.q[g, j]
+        if j == p.recentre_dof:
+            q = q + x.origin[g]
+        return q
 
     @wp.func
     def set_ep(m: ModelArrays, p: LaneParams, x: LaneState, g: int, l: int, e: int):
@@ -80,32 +148,49 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return bad
 
     @wp.func
-    def maybe_switch_ep(m: ModelArrays, p: LaneParams, x: LaneState, g: int, running: ilane):
-        """step.maybe_switch_ep per running lane: the next EP once ||q - q_EP|| < switch_tol."""
+    def maybe_switch_ep(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, g: int,
+                        running: ilane):
+        """step.maybe_switch_ep per running lane: the next EP once ||q - q_EP|| < switch_tol,
+        or, for an EP with a hold time, once that many steps have passed; after the last EP a
+        cyclic schedule continues at cycle_start."""
         dist2 = lane()
         for j in range(m.n_dof):
-            d = x.q[g, j] - x.target_q[g, j]
+            d = with_origin(p, x, g, j) - x.target_q[g, j]
             dist2 = dist2 + L.mul(d, d)
         tol = p.switch_tol[g]
         close = L.mul(tol, tol)
         ep_index = x.ep_index[g]
         ramp_step = x.ramp_step[g]
+        push_fired = x.push_fired[g]
         n_eps = p.n_eps[g]
+        cycle_start = p.cycle_start[g]
         for l in range(W):
-            nxt = ep_index[l] + 1
-            if running[l] != 0 and nxt < n_eps[l] and dist2[l] < close[l]:
-                for k in range(m.n_springs):
-                    start = x.ramp_from[g, k]
-                    start[l] = x.rest[g, k][l]
-                    x.ramp_from[g, k] = start
-                set_ep(m, p, x, g, l, nxt)
-                ep_index[l] = nxt
-                ramp_step[l] = 0
-                started = x.ep_start_step[g, nxt]
-                started[l] = x.step[g]
-                x.ep_start_step[g, nxt] = started
+            e = ep_index[l]
+            nxt = e + 1
+            if nxt >= n_eps[l]:
+                nxt = cycle_start[l]
+            if running[l] != 0 and nxt >= 0:
+                switch = bool(False)
+                hold = p.ep_hold_steps[g, e][l]
+                if hold > 0:
+                    switch = ramp_step[l] >= hold
+                else:
+                    switch = dist2[l] < close[l]
+                if switch:
+                    for k in range(m.n_springs):
+                        start = x.ramp_from[g, k]
+                        start[l] = x.rest[g, k][l]
+                        x.ramp_from[g, k] = start
+                    set_ep(m, p, x, g, l, nxt)
+                    ep_index[l] = nxt
+                    ramp_step[l] = 0
+                    push_fired[l] = 0
+                    started = x.ep_start_step[g, nxt]
+                    started[l] = x.step[g]
+                    x.ep_start_step[g, nxt] = started
         x.ep_index[g] = ep_index
         x.ramp_step[g] = ramp_step
+        x.push_fired[g] = push_fired
 
     @wp.func
     def fallen_lanes(p: LaneParams, s: LaneScratch, g: int):
@@ -119,10 +204,10 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return fallen
 
     @wp.func
-    def record_frame(m: ModelArrays, x: LaneState, c: LaneContact, r: LaneRecorder, g: int,
-                     frame: int, running: ilane, n_running: int):
-        """q, qd, rest lengths and contact forces of the running lanes (the stopped lanes'
-        frames stay NaN)."""
+    def record_frame(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact,
+                     r: LaneRecorder, g: int, frame: int, running: ilane, n_running: int):
+        """q (the slide with the floating origin added), qd, rest lengths and contact forces of
+        the running lanes (the stopped lanes' frames stay NaN)."""
         nan = lane(wp.nan)
         if c.enabled != 0:
             for k in range(m.n_contacts):
@@ -131,7 +216,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                     force = keep_stopped(force, nan, running)
                 r.contact_force[g, frame, k] = force
         for j in range(m.n_dof):
-            q = x.q[g, j]
+            q = with_origin(p, x, g, j)
             qd = x.qd[g, j]
             if n_running < W:
                 q = keep_stopped(q, nan, running)
@@ -161,9 +246,9 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         g = wp.tid()
         for l in range(W):
             set_ep(m, p, x, g, l, 0)
-        update_rest_lengths(m, x, g)
+        update_rest_lengths(m, p, x, g)
         running, n_running = running_lanes(x, g)
-        record_frame(m, x, c, r, g, 0, running, n_running)
+        record_frame(m, p, x, c, r, g, 0, running, n_running)
 
     @kernel
     def simulate(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder,
@@ -173,7 +258,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             running, n_running = running_lanes(x, g)
             if n_running == 0:
                 return
-            update_rest_lengths(m, x, g)
+            update_rest_lengths(m, p, x, g)
             simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 1, s)
             for j in range(m.n_dof):  # semi-implicit Euler, stopped lanes kept as they were
                 qd_old = x.qd[g, j]
@@ -185,6 +270,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                     q = keep_stopped(q, q_old, running)
                 x.qd[g, j] = qd
                 x.q[g, j] = q
+            recentre(m, p, x, c, g, running)
             x.step[g] = x.step[g] + 1
             ramp_step = x.ramp_step[g]
             bad = diverged_lanes(m, p, x, g)
@@ -201,11 +287,12 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                         n_running = n_running - 1
             x.ramp_step[g] = ramp_step
             x.status[g] = status
-            maybe_switch_ep(m, p, x, g, running)
+            update_push(p, x, c, g, running)
+            maybe_switch_ep(m, p, x, c, g, running)
             if x.step[g] % r.every == 0:
                 frame = x.step[g] / r.every
                 if frame < r.n_frames:
-                    record_frame(m, x, c, r, g, frame, running, n_running)
+                    record_frame(m, p, x, c, r, g, frame, running, n_running)
 
     @kernel
     def accelerations(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact,

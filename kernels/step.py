@@ -22,9 +22,9 @@ exact in float32): the slide coordinate and every stiction anchor move back, the
 added to ``State.origin``, and the recorder writes the slide as ``q + origin``. The ground is
 flat and the gait rule uses relative positions only, so nothing else changes.
 
-The CPU SIMD fast path repeats this time step over lanes of 8 instances (simd_step.py); a change
-here needs the same change there (the floating origin is the exception: the SIMD path
-runs no gait rule, so nothing it runs travels far) (tests/test_simd.py holds the two to each other).
+The CPU SIMD fast path repeats this time step, the floating origin included, over lanes of 8
+instances (simd_step.py); a change here needs the same change there (tests/test_simd.py and
+tests/test_simd_gait.py hold the two to each other).
 """
 
 

@@ -1,8 +1,6 @@
 """The CPU SIMD fast path (kernels/lanes.py, simd.py, simd_step.py; warp_ep/simd.py) is the
 same physics as the scalar reference path: accelerations, trajectories, EP schedule, status."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -166,9 +164,10 @@ def test_kernel_choice_and_errors():
         simulate(batch, duration=0.01, kernel="simd", integrator="rk4")
     with pytest.raises(InputError, match="precision='float64'"):
         simulate(batch, duration=0.01, kernel="simd", precision="float64")
-    cyclic = replace(batch, cycle_start=np.zeros(3, dtype=int))
-    with pytest.raises(InputError, match="cyclic EP schedule"):
-        simulate(cyclic, duration=0.01, kernel="simd")
+    from warp_ep.walk import walk_batch
+
+    with pytest.raises(InputError, match="gait rule"):
+        simulate(walk_batch(WALKER, {}), duration=0.01, kernel="simd")
     # "auto" falls back to the scalar kernel where the SIMD path does not apply
     auto = simulate(batch, duration=0.01, integrator="rk4", record_every=5)
     scalar = simulate(batch, duration=0.01, integrator="rk4", record_every=5, kernel="scalar")

@@ -254,8 +254,8 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
     touches (law: ``box_contact``, a :class:`warp_ep.boxes.BoxContactLaw`).
 
     ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
-    8 instances per thread in SIMD lanes: float32, euler, ground contact, no gait rule,
-    pushes, hold times, cyclic schedules, cylinder or boxes, and no floating origin;
+    8 instances per thread in SIMD lanes: float32, euler, ground contact, hold times, cyclic
+    schedules, pushes and the floating origin, no gait rule, cylinder or boxes;
     :mod:`warp_ep.simd`) or "auto" (simd where it applies)."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)

@@ -2,8 +2,8 @@
 
 ``simulate(batch, kernel=...)`` picks the kernel: ``"scalar"`` (one instance per Warp thread,
 every feature), ``"simd"`` (W = 8 instances per thread in SIMD lanes; float32, semi-implicit
-Euler, CPU, ground contact and fall detection, but no gait rule / pushes / hold times / cyclic
-schedules / cylinder) or ``"auto"`` (``"simd"``
+Euler, CPU, ground contact and fall detection, EP hold times, cyclic schedules, push-offs and
+the floating origin, but no gait rule / cylinder / boxes) or ``"auto"`` (``"simd"``
 where :func:`unsupported_reason` finds nothing against it, else ``"scalar"``).
 
 Layout: the kernels index lane arrays ``[group, ...]``, each element one number of W
@@ -42,7 +42,6 @@ def check_kernel(kernel: str) -> str:
 def unsupported_reason(batch, *, integrator, device, precision, ground=None, fall_body=None,
                        cylinder=None, boxes=None) -> str | None:
     """Why the SIMD path cannot run this simulation (None: it can)."""
-    gait = batch.gait_arrays()
     checks = [
         (precision != "float32", f"precision={precision!r} (the SIMD path is float32)"),
         (integrator != "euler",
@@ -51,9 +50,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
         (boxes is not None and any(len(b) for b in instance_boxes(boxes, len(batch))),
          "solid boxes"),
         (batch.gait is not None, "a gait rule"),
-        ((gait["ep_hold_steps"] > 0).any(), "EP hold times"),
-        ((gait["cycle_start"] >= 0).any(), "a cyclic EP schedule"),
-        ((gait["push_contact"] >= 0).any(), "push-offs"),
     ]
     for failed, reason in checks:
         if failed:
@@ -146,6 +142,11 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     p.dt, p.max_speed = wp.float32(dt), wp.float32(max_speed)
     p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
     p.fall_height = wp.float32(fall_height)
+    schedule = batch.gait_arrays()  # hold times, cycle, pushes (defaults: none)
+    for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
+        setattr(p, name, lanes(schedule[name], L.ilane, np.int32))
+    p.push_amount = lanes(schedule["push_amount"])
+    _set_floating_origin(p, model, L)
     c = lane_contact(K, ground, model, N, device)
 
     x = S_.LaneState()
@@ -156,6 +157,9 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     zeros_i = np.zeros(N, np.int32)
     x.ep_index, x.ramp_step = lanes(zeros_i, L.ilane, np.int32), lanes(zeros_i, L.ilane, np.int32)
     x.status = lanes(zeros_i, L.ilane, np.int32)
+    x.push_left = lanes(zeros_i, L.ilane, np.int32)
+    x.push_fired = lanes(zeros_i, L.ilane, np.int32)
+    x.origin = lanes(np.zeros(N))
     start = np.full((N, E), -1, dtype=np.int32)
     start[:, 0] = 0
     x.ep_start_step = lanes(start, L.ilane, np.int32)
@@ -188,7 +192,21 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     return {"q": q, "qd": qd, "hand": hand, "energy": energy,
             "contact_force": back(r.contact_force), "status": back(x.status),
             "qd_final": back(x.qd), "ep_index": back(x.ep_index),
-            "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step)}
+            "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step),
+            "origin": back(x.origin)}
+
+
+def _set_floating_origin(p, model, L) -> None:
+    """The floating origin of the scalar kernel (kernels/step.py recentre, batch.py): the
+    lane path runs no free cylinder or boxes, so a planar base's forward slide always floats."""
+    wp = sim.warp()
+    from .batch import RECENTRE_SPAN, floating_origin_slide  # (batch imports this module)
+
+    slide = floating_origin_slide(model)
+    p.recentre_dof = slide
+    p.recentre_span = wp.float32(RECENTRE_SPAN)
+    axis = model.joint_axis[slide] if slide >= 0 else (0.0, 0.0, 0.0)
+    p.recentre_axis = L.vec3(*axis)
 
 
 def _joint_rot_identity(model, device: str):
