@@ -11,8 +11,8 @@ static boxes), ``dynamics`` (ABA, Eq. 7), ``statics``
 (rest lengths, gravity), ``gait`` (state-dependent walking EPs), ``step`` (EP schedule and
 ramp, Eq. 8, integrators, recorder),
 ``planning`` (Eq. 1-3). The CPU SIMD fast path (float32, W instances per thread) is built by
-:func:`get_simd_kernels` from ``lanes`` (lane algebra), ``simd`` (lane dynamics) and
-``simd_step`` (lane time step).
+:func:`get_simd_kernels` from ``lanes`` (lane algebra), ``simd`` (lane dynamics), ``simd_gait``
+(lane balance rule) and ``simd_step`` (lane time step).
 """
 
 
@@ -82,7 +82,7 @@ def get_simd_kernels(width: int = 8) -> SimpleNamespace:
     structs = get_kernels("float32").structs
     simd = make_simd(lanes, structs)
     step = make_simd_step(lanes, structs, simd)
-    return SimpleNamespace(width=width, lanes=lanes, simd=simd, step=step)
+    return SimpleNamespace(width=width, lanes=lanes, simd=simd, gait=simd.gait, step=step)
 
 
 __all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED",

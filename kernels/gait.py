@@ -24,6 +24,10 @@ spring (arms) keeps following the EP schedule.
 Slots (per instance): dofs ``r_hip r_knee r_ankle l_hip l_knee l_ankle torso pelvis``; targets
 per phase ``swing_thigh knee_swing ankle_swing knee_stance ankle_stance trunk pelvis`` (rad);
 gains ``c_d (rad/m) c_v (rad s/m) k_p (-) k_d (s)``.
+
+The CPU SIMD fast path repeats this rule over lanes of 8 instances (simd_gait.py, same function
+names); a change here needs the same change there (tests/test_simd_gait.py holds the two to
+each other).
 """
 
 from types import SimpleNamespace

@@ -3,12 +3,13 @@
 The physics is that of the scalar kernel (kinematics.py, springs.py, dynamics.py, step.py),
 written once more over the lane algebra of lanes.py: Warp vectors cannot hold vectors, so the
 scalar kernel's vec3 / mat66 code cannot be instantiated with a lane as its scalar, and a
-source-to-source generator would be larger than this file. Kept to the subset the benchmarks and
-plain reaches use: float32, semi-implicit Euler, revolute and prismatic joints, muscle or joint
-springs, ground contact with stiction (simd_contacts.py), the Eq. 8 ramp, the
+source-to-source generator would be larger than this file. Kept to the subset the benchmarks,
+plain reaches and walking use: float32, semi-implicit Euler, revolute and prismatic joints,
+muscle or joint springs, ground contact with stiction (simd_contacts.py), the Eq. 8 ramp, the
 ||q - q_EP|| < tol EP schedule, EP hold times, cyclic schedules and push-offs (simd_step.py),
-the floating origin, per-lane divergence and falls; no free cylinder, boxes or RK4
-(warp_ep/simd.py checks this, and tests/test_simd.py holds every part to the scalar path).
+the walking balance rule (simd_gait.py), the floating origin, per-lane divergence and falls;
+no free cylinder, boxes or RK4 (warp_ep/simd.py checks this, and tests/test_simd.py and
+tests/test_simd_gait.py hold every part to the scalar path).
 
 Per step, with the same equations as the scalar kernel (see those files for their derivation):
 forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
@@ -29,6 +30,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .simd_contacts import make_simd_contacts
+from .simd_gait import make_simd_gait
 
 
 def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
@@ -64,6 +66,17 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
         qdd: wp.array2d(dtype=lane)
 
+    @wp.func
+    def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
+        if body < 0:
+            return L.broadcast3(point)
+        return L.load3(s.pos, g, body) + L.rotate_const(L.load33(s.rot, g, body), point)
+
+    contacts = make_simd_contacts(L, ModelArrays, LaneScratch, world_point)
+    LaneContact = contacts.LaneContact
+    gait = make_simd_gait(L, ModelArrays, LaneScratch, LaneContact)
+    LaneGait = gait.LaneGait
+
     @wp.struct
     class LaneParams:
         joint_rot_identity: wp.array(dtype=wp.int32)  # 1 where joint_rot is the identity
@@ -88,6 +101,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         recentre_dof: int  # floating origin along this world slide (-1: none; step.py)
         recentre_span: f32  # m, the origin moves by this much at a time
         recentre_axis: L.vec3  # the slide's world axis
+        gait: LaneGait  # state-dependent walking EPs (simd_gait.py; enabled = 0: none)
 
     @wp.struct
     class LaneState:
@@ -144,15 +158,6 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                 L.store3(s.pos, g, b, frame_pos + L.scale3(axis, q[g, b]))
                 L.store3(s.s_top, g, b, lane3())
                 L.store3(s.s_bottom, g, b, axis)
-
-    @wp.func
-    def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
-        if body < 0:
-            return L.broadcast3(point)
-        return L.load3(s.pos, g, body) + L.rotate_const(L.load33(s.rot, g, body), point)
-
-    contacts = make_simd_contacts(L, ModelArrays, LaneScratch, world_point)
-    LaneContact = contacts.LaneContact
 
     @wp.func
     def body_velocities(m: ModelArrays, g: int, qd: wp.array2d(dtype=lane), s: LaneScratch):
@@ -282,4 +287,4 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
-                           forward_dynamics=forward_dynamics, module=module)
+                           forward_dynamics=forward_dynamics, gait=gait, module=module)

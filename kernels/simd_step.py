@@ -1,13 +1,14 @@
 """The SIMD fast path's time step: step.py's schedule and integrator over lanes of W instances.
 
-Per step and lane, as step.simulate: the Eq. 8 ramp ``l_r = l_from + (l_EP - l_from) min((r + 1)
-/ T, 1)`` plus the push-off in force, qdd by the lane ABA (simd.py), semi-implicit Euler
-``qd += dt qdd, q += dt qd``, the floating origin, the divergence test (non-finite state or
-|qd| > max_speed), the push-off fired by its touchdown, the switch to the next EP once
-``||q - q_EP|| < tol`` (or once its hold time has passed), after the last EP to cycle_start,
-and a frame every ``every`` steps. The bookkeeping that differs between lanes (counters, EP
-switches, pushes, origin shifts, status) runs as short loops over the W lanes; the physics is
-elementwise. A group whose lanes have all stopped returns.
+Per step and lane, as step.simulate: the Eq. 8 ramp ``l_r = l_from + (l_EP - l_from)
+min((r + 1) / T, 1)``, the walking balance rule (simd_gait.py), the push-off in force, qdd by
+the lane ABA (simd.py), semi-implicit Euler ``qd += dt qdd, q += dt qd``, the floating origin,
+the divergence test (non-finite state or |qd| > max_speed), the push-off fired by its
+touchdown, the switch to the next EP once ``||q - q_EP|| < tol`` (or once its hold time has
+passed and, for a gait phase ended by contact, its foot is down), after the last EP to
+cycle_start, and a frame every ``every`` steps. The bookkeeping that differs between lanes
+(counters, EP switches, pushes, origin shifts, status) runs as short loops over the W lanes;
+the physics is elementwise. A group whose lanes have all stopped returns.
 """
 
 
@@ -26,6 +27,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     LaneParams, LaneState = simd.LaneParams, simd.LaneState
     LaneRecorder, LaneScratch = simd.LaneRecorder, simd.LaneScratch
     LaneContact = simd.LaneContact
+    gait = simd.gait
 
     def kernel(f):
         return wp.kernel(f, enable_backward=False, module=simd.module)
@@ -41,7 +43,8 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
 
     @wp.func
     def update_rest_lengths(m: ModelArrays, p: LaneParams, x: LaneState, g: int):
-        """step.update_rest_lengths: Eq. 8 ramp of every lane towards its current EP, plus a
+        """step.update_rest_lengths: Eq. 8 ramp of every lane towards its current EP, the
+        walking balance rule's state-dependent rest lengths (if enabled, simd_gait.py), plus a
         push-off in the lanes where one is in force."""
         ramp_step = x.ramp_step[g]
         steps_done = lane()
@@ -51,8 +54,9 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         for k in range(m.n_springs):
             start = x.ramp_from[g, k]
             x.rest[g, k] = start + L.mul(x.ramp_to[g, k] - start, frac)
-        push_left = x.push_left[g]
         ep_index = x.ep_index[g]
+        gait.balance_rest_lengths(m, p.gait, p.stiffness, x.q, x.qd, x.rest, ep_index, g)
+        push_left = x.push_left[g]
         for l in range(W):  # the pushed spring differs between lanes
             if push_left[l] > 0:
                 k = p.push_spring[g, ep_index[l]][l]
@@ -151,8 +155,9 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     def maybe_switch_ep(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, g: int,
                         running: ilane):
         """step.maybe_switch_ep per running lane: the next EP once ||q - q_EP|| < switch_tol,
-        or, for an EP with a hold time, once that many steps have passed; after the last EP a
-        cyclic schedule continues at cycle_start."""
+        or, for an EP with a hold time, once that many steps have passed (and, for a gait
+        phase that ends on contact, its foot is down); after the last EP a cyclic schedule
+        continues at cycle_start."""
         dist2 = lane()
         for j in range(m.n_dof):
             d = with_origin(p, x, g, j) - x.target_q[g, j]
@@ -173,7 +178,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                 switch = bool(False)
                 hold = p.ep_hold_steps[g, e][l]
                 if hold > 0:
-                    switch = ramp_step[l] >= hold
+                    switch = ramp_step[l] >= hold and gait.phase_may_end(p.gait, c, g, l, e)
                 else:
                     switch = dist2[l] < close[l]
                 if switch:
@@ -241,14 +246,22 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return running, n_running
 
     @kernel
-    def start(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder):
-        """Every lane takes its first EP; frame 0."""
+    def start(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder,
+              s: LaneScratch):
+        """Every lane takes its first EP; frame 0; the balance rule's kinematics of the start
+        state, for the first step (step.record_initial)."""
         g = wp.tid()
         for l in range(W):
             set_ep(m, p, x, g, l, 0)
         update_rest_lengths(m, p, x, g)
         running, n_running = running_lanes(x, g)
         record_frame(m, p, x, c, r, g, 0, running, n_running)
+        if p.gait.enabled != 0:
+            # the kinematics and velocities by a whole dynamics call (anchors kept): a direct
+            # call of simd.forward_kinematics here makes the compiler stop inlining it into
+            # forward_dynamics, which costs every step of every run about 10 %
+            simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
+            gait.remember_kinematics(m, p.gait, g, s)
 
     @kernel
     def simulate(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder,
@@ -270,6 +283,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                     q = keep_stopped(q, q_old, running)
                 x.qd[g, j] = qd
                 x.q[g, j] = q
+            gait.remember_kinematics(m, p.gait, g, s)  # before the shift (its frame)
             recentre(m, p, x, c, g, running)
             x.step[g] = x.step[g] + 1
             ramp_step = x.ramp_step[g]

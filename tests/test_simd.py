@@ -164,10 +164,11 @@ def test_kernel_choice_and_errors():
         simulate(batch, duration=0.01, kernel="simd", integrator="rk4")
     with pytest.raises(InputError, match="precision='float64'"):
         simulate(batch, duration=0.01, kernel="simd", precision="float64")
-    from warp_ep.walk import walk_batch
+    from warp_ep.boxes import SolidBox
 
-    with pytest.raises(InputError, match="gait rule"):
-        simulate(walk_batch(WALKER, {}), duration=0.01, kernel="simd")
+    with pytest.raises(InputError, match="solid boxes"):
+        simulate(batch, duration=0.01, kernel="simd",
+                 boxes=[SolidBox((2.0, 0.0, 0.0), (0.1, 0.1, 0.1))])
     # "auto" falls back to the scalar kernel where the SIMD path does not apply
     auto = simulate(batch, duration=0.01, integrator="rk4", record_every=5)
     scalar = simulate(batch, duration=0.01, integrator="rk4", record_every=5, kernel="scalar")

@@ -1,5 +1,6 @@
-"""The gait features on the CPU SIMD fast path (kernels/simd_step.py): EP hold times, cyclic
-schedules, push-offs and the floating origin, held to the scalar kernel on the same batches.
+"""The gait features on the CPU SIMD fast path (kernels/simd_step.py, simd_gait.py): EP hold
+times, cyclic schedules, push-offs, the floating origin and the walking balance rule, held to
+the scalar kernel on the same batches.
 
 Tolerances: both float32 paths round differently (the lane path has fused multiply-adds and
 polynomial sin / cos), so q is compared with the scalar float64 path, and the lane path's error
@@ -12,10 +13,11 @@ from dataclasses import replace
 import numpy as np
 
 from warp_ep import plan
-from warp_ep.batch import FALLEN, Batch, Ground, simulate
+from warp_ep.batch import FALLEN, RUNNING, Batch, Ground, simulate
 from warp_ep.models import get_model
-from warp_ep.simd import simulate_simd
-from warp_ep.walk import walk_batch
+from warp_ep.scores.gait import heel_strikes
+from warp_ep.simd import choose_kernel, simulate_simd
+from warp_ep.walk import WALK_PARAMS, foot_contacts, run_walk, walk_batch
 
 ARM = get_model("arm3")
 WALKER = get_model("humanoid-walk")
@@ -112,3 +114,84 @@ def test_the_floating_origin_on_lanes():
     assert np.array_equal(lanes["q"], fast.q)
     assert np.abs(fast.q - ref64.q).max() <= 2 * np.abs(ref32.q - ref64.q).max() + 1e-5
     assert np.abs(fast.hand - ref32.hand).max() < 1e-4
+
+
+def perturbed_walkers(N=11, seed=1):
+    """The shipped walking parameters (stage 9, sweeps/walk_defaults.json) in instance 0, the
+    others with start speed, foot placement gain, swing angle and push perturbed by ~3 % and
+    shorter least swing times (down to 80 ms), so that their reach phases end on the swing
+    foot's touchdown rather than on time."""
+    rng = np.random.default_rng(seed)
+    params = {k: WALK_PARAMS[k][0] * (1 + 0.03 * rng.standard_normal(N))
+              for k in ("speed0", "c_d", "swing_hip", "push")}
+    params["min_swing_time"] = np.linspace(WALK_PARAMS["min_swing_time"][0], 0.08, N)
+    for name, values in params.items():
+        values[0] = WALK_PARAMS[name][0]
+    return params
+
+
+def test_walking_with_the_balance_rule_matches_the_scalar_path():
+    """11 walkers (not a multiple of 8), 3 s at dt = 0.5 ms: all walk on both paths; the same
+    step count, heel strikes within one 10 ms frame of the scalar float32 path's; EP start
+    steps (phase changes on phase time and on touchdown) equal to the scalar float32 path's
+    where that path and the float64 one agree, within 8 steps (4 ms) elsewhere: a touchdown
+    is a threshold crossing of a foot falling ~0.25 mm per step, which float32 round-off moves
+    by a few steps (the scalar float32 and float64 paths differ by up to 5). q against the
+    float64 path over the first second: every impact (the drop onto the feet, each
+    touchdown) amplifies round-off, in either float32 path at random, so the lane path's RMS
+    error per walker is held to twice the scalar float32 path's largest, its median to twice
+    the scalar float32 path's median, and its largest error to twice the scalar float32
+    path's largest."""
+    params = perturbed_walkers()
+    run = dict(duration=3.0, dt=5e-4, record_every=20)
+    fast = run_walk(params, kernel="simd", **run)
+    ref32 = run_walk(params, kernel="scalar", **run)
+    ref64 = run_walk(params, kernel="scalar", precision="float64", **run)
+    assert (ref32.trajectory.status == RUNNING).all()
+    assert np.array_equal(fast.trajectory.status, ref32.trajectory.status)
+    assert np.array_equal(fast.scores["steps"], ref32.scores["steps"])
+    assert ref32.scores["steps"].min() >= 7
+    feet_fast = foot_contacts(fast.model, fast.trajectory)
+    feet_ref = foot_contacts(ref32.model, ref32.trajectory)
+    for i in range(len(feet_ref)):
+        for foot in range(2):
+            strikes = heel_strikes(feet_fast[i, :, foot])
+            expected = heel_strikes(feet_ref[i, :, foot])
+            assert len(strikes) == len(expected) and np.abs(strikes - expected).max() <= 1
+    start = fast.trajectory.ep_start_step
+    start32, start64 = ref32.trajectory.ep_start_step, ref64.trajectory.ep_start_step
+    assert len(np.unique(start32[:, 1])) > 5  # the touchdowns differ between walkers
+    robust = (start32 == start64).all(axis=1)
+    assert robust.sum() >= 6 and np.array_equal(start[robust], start32[robust])
+    assert np.abs(start - start32).max() <= 8
+    first = slice(0, 101)  # frames of the first second
+    q64 = ref64.trajectory.q[:, first]
+    error = fast.trajectory.q[:, first] - q64
+    error32 = ref32.trajectory.q[:, first] - q64
+    rms, rms32 = (np.sqrt((e ** 2).mean(axis=(1, 2))) for e in (error, error32))
+    assert rms.max() <= 2 * rms32.max() and np.median(rms) <= 2 * np.median(rms32)
+    assert np.abs(error).max() <= 2 * np.abs(error32).max()
+
+
+def test_a_walking_batch_takes_the_lane_kernel_on_the_cpu():
+    batch = walk_batch(WALKER, {"push": [0.005, 0.006]})
+    options = dict(integrator="euler", precision="float32", ground=Ground(), fall_body="pelvis")
+    assert choose_kernel("auto", batch, device="cpu", **options) == "simd"
+
+
+def test_the_gpu_lane_width_and_layout_give_the_cpu_walk(monkeypatch):
+    """As test_simd's layout test, for the walking features: one lane per thread with the
+    group axis innermost in memory (the CUDA set-up of warp_ep/simd.py, here on the CPU)
+    gives the width-8 walk bit for bit, so the gait arrays are uploaded layout-aware."""
+    import warp_ep.simd as simd_module
+    from warp_ep.simulator import forced_layout
+
+    params = {k: v[:3] for k, v in perturbed_walkers().items()}
+    run = dict(duration=0.6, dt=5e-4, record_every=40, kernel="simd")
+    ref = run_walk(params, **run).trajectory
+    monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
+    with forced_layout("body-major"):
+        other = run_walk(params, **run).trajectory
+    assert (ref.ep_start_step[:, 1] > 0).all()
+    for field in ("q", "qd", "contact_force", "status", "ep_start_step"):
+        assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field

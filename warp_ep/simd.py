@@ -2,8 +2,8 @@
 
 ``simulate(batch, kernel=...)`` picks the kernel: ``"scalar"`` (one instance per Warp thread,
 every feature), ``"simd"`` (W = 8 instances per thread in SIMD lanes; float32, semi-implicit
-Euler, CPU, ground contact and fall detection, EP hold times, cyclic schedules, push-offs and
-the floating origin, but no gait rule / cylinder / boxes) or ``"auto"`` (``"simd"``
+Euler, CPU, ground contact and fall detection, EP hold times, cyclic schedules, push-offs, the
+walking balance rule and the floating origin, but no cylinder / boxes) or ``"auto"`` (``"simd"``
 where :func:`unsupported_reason` finds nothing against it, else ``"scalar"``).
 
 Layout: the kernels index lane arrays ``[group, ...]``, each element one number of W
@@ -21,6 +21,7 @@ import numpy as np
 from . import simulator as sim
 from .boxes import instance_boxes
 from .errors import InputError
+from .gait_rule import TARGETS
 
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
@@ -49,7 +50,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
         (cylinder is not None, "a free cylinder"),
         (boxes is not None and any(len(b) for b in instance_boxes(boxes, len(batch))),
          "solid boxes"),
-        (batch.gait is not None, "a gait rule"),
     ]
     for failed, reason in checks:
         if failed:
@@ -147,6 +147,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
         setattr(p, name, lanes(schedule[name], L.ilane, np.int32))
     p.push_amount = lanes(schedule["push_amount"])
     _set_floating_origin(p, model, L)
+    p.gait = lane_gait(K, batch.gait, N, device)
     c = lane_contact(K, ground, model, N, device)
 
     x = S_.LaneState()
@@ -174,7 +175,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     s = _lane_scratch(K, groups, n, device)
 
-    sim.launch(K.step.start, groups, [m, p, x, c, r], device)
+    sim.launch(K.step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
     done = 0
     while done < steps:
@@ -235,6 +236,36 @@ def lane_contact(K, ground, model, N: int, device: str = "cpu"):
     c.anchored = sim.instance_zeros((groups, n_c), L.ilane, device)
     c.normal_force = sim.instance_zeros((groups, n_c), L.lane, device)
     return c
+
+
+def lane_gait(K, rule, N: int, device: str = "cpu"):
+    """The LaneGait struct of a :class:`warp_ep.gait_rule.GaitRule` for N instances (None:
+    ``enabled = 0``), as gait_rule.gait_struct for the scalar kernel: the model's indices and
+    fits shared, the per-phase arrays in lanes, the kinematics memory zeroed."""
+    wp, L = sim.warp(), K.lanes
+    g = K.gait.LaneGait()
+    g.enabled = 0 if rule is None else 1
+    groups = -(-N // L.width)
+    if rule is None:  # never read (every use tests enabled), but the kernels need arrays
+        for name, shape in (("dof", 8), ("spring", 7), ("foot_body", 2),
+                            ("foot_contact", (2, 2))):
+            setattr(g, name, wp.zeros(shape, dtype=wp.int32, device=device))
+        g.fit = wp.zeros((7, 3), dtype=wp.float32, device=device)
+        g.stance = sim.instance_zeros((1, 1), L.ilane, device)
+        g.switch_foot = sim.instance_zeros((1, 1), L.ilane, device)
+        g.target = sim.instance_zeros((1, 1, len(TARGETS)), L.lane, device)
+        g.gain = sim.instance_zeros((1, 4), L.lane, device)
+        g.memory = sim.instance_zeros((1, 4), L.lane, device)
+        return g
+    for name in ("dof", "spring", "foot_body", "foot_contact"):
+        setattr(g, name, sim.to_device(getattr(rule, name), wp.int32, device))
+    g.fit = sim.to_device(np.asarray(rule.fit, np.float32), wp.float32, device)
+    g.stance = lane_array(rule.stance, L.width, L.ilane, device, np.int32)
+    g.switch_foot = lane_array(rule.switch_foot, L.width, L.ilane, device, np.int32)
+    g.target = lane_array(rule.target, L.width, L.lane, device)
+    g.gain = lane_array(rule.gain, L.width, L.lane, device)
+    g.memory = sim.instance_zeros((groups, 4), L.lane, device)
+    return g
 
 
 def frame_outputs(batch, q, qd, rest, device: str = "cpu"):

@@ -267,13 +267,17 @@ def strides_with_flight(contacts: np.ndarray, frame_dt: float,
 def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk",
              duration: float = 12.0, dt: float = 1e-3, record_every: int = 10,
              device: str = "cpu", precision: str = "float32", workers: int = 1,
-             ground: Ground | None = None, progress: bool = False) -> WalkRun:
+             ground: Ground | None = None, progress: bool = False,
+             kernel: str = "auto") -> WalkRun:
+    """Simulate and score N walkers; ``kernel`` as for :func:`warp_ep.batch.simulate` (on
+    the CPU "auto" is the SIMD fast path for float32)."""
     model = get_model(model) if isinstance(model, str) else model
     batch = walk_batch(model, params or {}, dt=dt)
     hip_height = float(model.meta.get("hip_height_m", 0.53 * 1.75))
     traj = simulate(batch, duration=duration, dt=dt, record_every=record_every, device=device,
                     precision=precision, workers=workers, ground=ground or Ground(),
-                    fall_body="pelvis", fall_height=0.6 * hip_height, progress=progress)
+                    fall_body="pelvis", fall_height=0.6 * hip_height, progress=progress,
+                    kernel=kernel)
     angles = np.degrees(traj.q[:, :, [model.dof_index(f"r_{j}") for j in
                                        ("hip", "knee", "ankle")]])
     contacts = foot_contacts(model, traj)
@@ -288,5 +292,5 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     scores["status"] = traj.status
     options = dict(duration=duration, dt=dt, record_every=record_every, device=device,
                    precision=precision, workers=workers, ground=vars(ground or Ground()),
-                   fall_body="pelvis", fall_height=0.6 * hip_height)
+                   fall_body="pelvis", fall_height=0.6 * hip_height, kernel=kernel)
     return WalkRun(model, batch, traj, scores, options)
