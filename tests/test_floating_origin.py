@@ -2,6 +2,7 @@
 slide within a span of the origin, so a float32 walker does not lose its precision far out."""
 
 import numpy as np
+import pytest
 
 import warp_ep.batch as batch_module
 from warp_ep.batch import Batch, floating_origin_slide, simulate
@@ -42,9 +43,11 @@ def test_the_floating_origin_does_not_change_the_motion(monkeypatch):
     np.testing.assert_allclose(moved.energy, fixed.energy, rtol=1e-9)
 
 
-def test_a_float32_walker_keeps_walking_far_from_the_origin():
-    """Before the floating origin, every float32 walker diverged about 27-30 m out."""
-    run = run_walk({}, duration=45.0, dt=5e-4, record_every=20)
+@pytest.mark.parametrize("kernel", ["scalar", "simd"])
+def test_a_float32_walker_keeps_walking_far_from_the_origin(kernel):
+    """Before the floating origin, every float32 walker diverged about 27-30 m out; the lane
+    kernel moves the origin as the scalar one does."""
+    run = run_walk({}, duration=45.0, dt=5e-4, record_every=20, kernel=kernel)
     s = {k: float(np.asarray(v, dtype=float)[0]) for k, v in run.scores.items()}
     assert run.trajectory.status[0] == 0  # still walking
     assert np.nanmax(run.trajectory.q[0, :, 0]) > 35.0

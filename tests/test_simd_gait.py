@@ -177,6 +177,7 @@ def test_a_walking_batch_takes_the_lane_kernel_on_the_cpu():
     batch = walk_batch(WALKER, {"push": [0.005, 0.006]})
     options = dict(integrator="euler", precision="float32", ground=Ground(), fall_body="pelvis")
     assert choose_kernel("auto", batch, device="cpu", **options) == "simd"
+    assert choose_kernel("auto", batch.select([0]), device="cpu", **options) == "simd"
 
 
 def test_the_gpu_lane_width_and_layout_give_the_cpu_walk(monkeypatch):

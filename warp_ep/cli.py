@@ -410,7 +410,8 @@ def export_mjcf(model_name, out, dt, integrator):
               show_default=True,
               help="scalar (one instance per thread, every feature), simd (the lane kernel: "
                    "8 instances per thread in SIMD lanes on the CPU, one per thread on CUDA; "
-                   "float32, euler, ground contact), auto (simd where it applies and is faster)")
+                   "float32, euler, ground contact, walking; no cylinder or boxes), auto (simd "
+                   "where it applies and is faster)")
 @click.option("--vs-mujoco", is_flag=True,
               help="also time MuJoCo on the exported MJCF (mujoco.rollout on cpu, "
                    "MuJoCo Warp on cuda)")
