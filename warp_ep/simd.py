@@ -2,8 +2,8 @@
 
 ``simulate(batch, kernel=...)`` picks the kernel: ``"scalar"`` (one instance per Warp thread,
 every feature), ``"simd"`` (W = 8 instances per thread in SIMD lanes; float32, semi-implicit
-Euler, CPU, ground contact and fall detection, but no gait rule / pushes / hold times / cyclic
-schedules / cylinder) or ``"auto"`` (``"simd"``
+Euler, CPU, ground contact and fall detection, EP hold times, cyclic schedules, push-offs, the
+walking balance rule and the floating origin, but no cylinder / boxes) or ``"auto"`` (``"simd"``
 where :func:`unsupported_reason` finds nothing against it, else ``"scalar"``).
 
 Layout: the kernels index lane arrays ``[group, ...]``, each element one number of W
@@ -21,6 +21,7 @@ import numpy as np
 from . import simulator as sim
 from .boxes import instance_boxes
 from .errors import InputError
+from .gait_rule import TARGETS
 
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
@@ -42,7 +43,6 @@ def check_kernel(kernel: str) -> str:
 def unsupported_reason(batch, *, integrator, device, precision, ground=None, fall_body=None,
                        cylinder=None, boxes=None) -> str | None:
     """Why the SIMD path cannot run this simulation (None: it can)."""
-    gait = batch.gait_arrays()
     checks = [
         (precision != "float32", f"precision={precision!r} (the SIMD path is float32)"),
         (integrator != "euler",
@@ -50,10 +50,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
         (cylinder is not None, "a free cylinder"),
         (boxes is not None and any(len(b) for b in instance_boxes(boxes, len(batch))),
          "solid boxes"),
-        (batch.gait is not None, "a gait rule"),
-        ((gait["ep_hold_steps"] > 0).any(), "EP hold times"),
-        ((gait["cycle_start"] >= 0).any(), "a cyclic EP schedule"),
-        ((gait["push_contact"] >= 0).any(), "push-offs"),
     ]
     for failed, reason in checks:
         if failed:
@@ -146,6 +142,12 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     p.dt, p.max_speed = wp.float32(dt), wp.float32(max_speed)
     p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
     p.fall_height = wp.float32(fall_height)
+    schedule = batch.gait_arrays()  # hold times, cycle, pushes (defaults: none)
+    for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
+        setattr(p, name, lanes(schedule[name], L.ilane, np.int32))
+    p.push_amount = lanes(schedule["push_amount"])
+    _set_floating_origin(p, model, L)
+    p.gait = lane_gait(K, batch.gait, N, device)
     c = lane_contact(K, ground, model, N, device)
 
     x = S_.LaneState()
@@ -156,6 +158,9 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     zeros_i = np.zeros(N, np.int32)
     x.ep_index, x.ramp_step = lanes(zeros_i, L.ilane, np.int32), lanes(zeros_i, L.ilane, np.int32)
     x.status = lanes(zeros_i, L.ilane, np.int32)
+    x.push_left = lanes(zeros_i, L.ilane, np.int32)
+    x.push_fired = lanes(zeros_i, L.ilane, np.int32)
+    x.origin = lanes(np.zeros(N))
     start = np.full((N, E), -1, dtype=np.int32)
     start[:, 0] = 0
     x.ep_start_step = lanes(start, L.ilane, np.int32)
@@ -163,6 +168,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     r = S_.LaneRecorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
+
     def nan_frames(k):  # filled on the device: no host arrays of the recorder's size
         return sim.instance_zeros((groups, n_frames, k), L.lane, device, fill=float("nan"))
 
@@ -171,7 +177,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     s = _lane_scratch(K, groups, n, device)
 
-    sim.launch(K.step.start, groups, [m, p, x, c, r], device)
+    sim.launch(K.step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
     done = 0
     while done < steps:
@@ -192,7 +198,21 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     return {"q": q, "qd": qd, "hand": hand, "energy": energy,
             "contact_force": back(r.contact_force), "status": back(x.status),
             "qd_final": back(x.qd), "ep_index": back(x.ep_index),
-            "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step)}
+            "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step),
+            "origin": back(x.origin)}
+
+
+def _set_floating_origin(p, model, L) -> None:
+    """The floating origin of the scalar kernel (kernels/step.py recentre, batch.py): the
+    lane path runs no free cylinder or boxes, so a planar base's forward slide always floats."""
+    wp = sim.warp()
+    from .batch import RECENTRE_SPAN, floating_origin_slide  # (batch imports this module)
+
+    slide = floating_origin_slide(model)
+    p.recentre_dof = slide
+    p.recentre_span = wp.float32(RECENTRE_SPAN)
+    axis = model.joint_axis[slide] if slide >= 0 else (0.0, 0.0, 0.0)
+    p.recentre_axis = L.vec3(*axis)
 
 
 def _joint_rot_identity(model, device: str):
@@ -247,6 +267,36 @@ def recorded_frame_outputs(batch, r, device: str):
         sim.launch(K.step.frame_outputs, N, [m, q[:, f], qd[:, f], rest[:, f], stiffness, mode,
                                              s, energy[:, f], hand[:, f]], device)
     return sim.to_numpy(energy), sim.to_numpy(hand)
+
+
+def lane_gait(K, rule, N: int, device: str = "cpu"):
+    """The LaneGait struct of a :class:`warp_ep.gait_rule.GaitRule` for N instances (None:
+    ``enabled = 0``), as gait_rule.gait_struct for the scalar kernel: the model's indices and
+    fits shared, the per-phase arrays in lanes, the kinematics memory zeroed."""
+    wp, L = sim.warp(), K.lanes
+    g = K.gait.LaneGait()
+    g.enabled = 0 if rule is None else 1
+    groups = -(-N // L.width)
+    if rule is None:  # never read (every use tests enabled), but the kernels need arrays
+        for name, shape in (("dof", 8), ("spring", 7), ("foot_body", 2),
+                            ("foot_contact", (2, 2))):
+            setattr(g, name, wp.zeros(shape, dtype=wp.int32, device=device))
+        g.fit = wp.zeros((7, 3), dtype=wp.float32, device=device)
+        g.stance = sim.instance_zeros((1, 1), L.ilane, device)
+        g.switch_foot = sim.instance_zeros((1, 1), L.ilane, device)
+        g.target = sim.instance_zeros((1, 1, len(TARGETS)), L.lane, device)
+        g.gain = sim.instance_zeros((1, 4), L.lane, device)
+        g.memory = sim.instance_zeros((1, 4), L.lane, device)
+        return g
+    for name in ("dof", "spring", "foot_body", "foot_contact"):
+        setattr(g, name, sim.to_device(getattr(rule, name), wp.int32, device))
+    g.fit = sim.to_device(np.asarray(rule.fit, np.float32), wp.float32, device)
+    g.stance = lane_array(rule.stance, L.width, L.ilane, device, np.int32)
+    g.switch_foot = lane_array(rule.switch_foot, L.width, L.ilane, device, np.int32)
+    g.target = lane_array(rule.target, L.width, L.lane, device)
+    g.gain = lane_array(rule.gain, L.width, L.lane, device)
+    g.memory = sim.instance_zeros((groups, 4), L.lane, device)
+    return g
 
 
 def frame_outputs(batch, q, qd, rest, device: str = "cpu"):
