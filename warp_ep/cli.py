@@ -194,8 +194,12 @@ def _walk_options(fn):
               help="JSON file of walking parameters (or a walk-search result) to start from")
 @click.option("--run", "running", is_flag=True, help="start from RUN_PARAMS (a stronger push: "
               "running with a flight phase) instead of the walking defaults")
+@click.option("--kernel", type=click.Choice(["auto", "scalar", "simd"]), default="auto",
+              show_default=True,
+              help="as for bench; auto with --run takes the scalar kernel, on which RUN_PARAMS "
+                   "were searched (their flight phases are round-off sensitive: docs/walking.md)")
 def walk(duration, dt, device, out, picture, precision, record_every, params_file, running,
-         **params):
+         kernel, **params):
     """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
     contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
     run folder with contact forces; prints the gait measures of every walker. Defaults: the
@@ -218,8 +222,10 @@ def walk(duration, dt, device, out, picture, precision, record_every, params_fil
         for name, text in params.items():
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
+        if running and kernel == "auto":
+            kernel = "scalar"
         run = run_walk(values, duration=duration, dt=dt, device=device,
-                       record_every=record_every, precision=precision)
+                       record_every=record_every, precision=precision, kernel=kernel)
 
         def draw(folder):
             from .render import strobe
