@@ -31,6 +31,7 @@ from .kinematics import make_kinematics
 from .lanes import make_lanes
 from .planning import make_planning
 from .simd import make_simd
+from .simd_frames import make_simd_frames
 from .simd_step import make_simd_step
 from .spatial import make_spatial, make_types
 from .springs import JOINT, MUSCLE, make_springs
@@ -82,7 +83,9 @@ def get_simd_kernels(width: int = 8) -> SimpleNamespace:
     structs = get_kernels("float32").structs
     simd = make_simd(lanes, structs)
     step = make_simd_step(lanes, structs, simd)
-    return SimpleNamespace(width=width, lanes=lanes, simd=simd, gait=simd.gait, step=step)
+    frames = make_simd_frames(lanes, structs, simd)
+    return SimpleNamespace(width=width, lanes=lanes, simd=simd, gait=simd.gait, step=step,
+                           frames=frames)
 
 
 __all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED",

@@ -287,4 +287,6 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
-                           forward_dynamics=forward_dynamics, gait=gait, module=module)
+                           forward_dynamics=forward_dynamics, forward_kinematics=forward_kinematics,
+                           body_velocities=body_velocities, world_point=world_point, gait=gait,
+                           module=module)

@@ -364,17 +364,6 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
         dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode,
                              p.contact, 0, s, w.qdd)
 
-    @T.kernel("step")
-    def frame_outputs(m: ModelArrays, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
-                      rest: wp.array2d(dtype=scalar), stiffness: wp.array2d(dtype=scalar),
-                      spring_mode: int, s: Scratch, energy: wp.array(dtype=scalar),
-                      hand: wp.array(dtype=T.vec3)):
-        """record_frame's energy and hand position for recorded states (rows = instance-frames):
-        the SIMD fast path (kernels/simd_step.py) records q, qd and rest lengths only."""
-        i = wp.tid()
-        energy[i] = dyn.mechanical_energy(m, i, q, qd, rest, stiffness, spring_mode, s)
-        hand[i] = kin.world_point(i, m.ee_body, m.ee_point, s)
-
     return SimpleNamespace(Params=Params, State=State, Recorder=Recorder, Work=Work,
                            simulate=simulate, record_initial=record_initial,
-                           accelerations=accelerations, frame_outputs=frame_outputs)
+                           accelerations=accelerations)

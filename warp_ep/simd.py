@@ -26,12 +26,10 @@ from .gait_rule import TARGETS
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
 CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
-FRAME_CHUNK_CUDA = 1 << 16
 # "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread) only where it was
 # measured faster than the scalar kernel (docs/performance.md); the environment variable
 # WARP_EP_CUDA_AUTO=simd|scalar overrides it (benchmarks of whole sweeps)
 AUTO_ON_CUDA = False
-FRAME_CHUNK = 2048  # instance-frames per frame_outputs launch (bounds its scratch memory)
 
 
 def check_kernel(kernel: str) -> str:
@@ -190,12 +188,14 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     def back(array):
         return from_lanes(sim.to_numpy(array), N)
 
-    q, qd, rest = back(r.q), back(r.qd), back(r.rest)
-    if width == 1:  # the recorder's lanes are plain floats: energy and hand where they lie
-        energy, hand = recorded_frame_outputs(batch, r, device)
-    else:
-        energy, hand = frame_outputs(batch, q, qd, rest, device)
-    return {"q": q, "qd": qd, "hand": hand, "energy": energy,
+    # energy and hand of every recorded frame, on the device, from the recorder (simd_frames.py)
+    energy = sim.instance_zeros((groups, n_frames), L.lane, device)
+    hand = sim.instance_zeros((groups, n_frames, 3), L.lane, device)
+    for f in range(n_frames):
+        sim.launch(K.frames.frame_outputs, groups,
+                   [m, p, r.q[:, f], r.qd[:, f], r.rest[:, f], s, energy[:, f], hand[:, f]],
+                   device)
+    return {"q": back(r.q), "qd": back(r.qd), "hand": back(hand), "energy": back(energy),
             "contact_force": back(r.contact_force), "status": back(x.status),
             "qd_final": back(x.qd), "ep_index": back(x.ep_index),
             "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step),
@@ -243,32 +243,6 @@ def lane_contact(K, ground, model, N: int, device: str = "cpu"):
     return c
 
 
-def _float_view(lanes):
-    """A one-lane array (W = 1) seen as float32: the same memory, shape and strides. The caller
-    keeps ``lanes`` alive while the view is used."""
-    return sim.warp().array(ptr=lanes.ptr, dtype=sim.warp().float32, shape=lanes.shape,
-                            strides=lanes.strides, device=lanes.device)
-
-
-def recorded_frame_outputs(batch, r, device: str):
-    """:func:`frame_outputs` for a one-lane recorder ``r``, computed from the recorded frames on
-    the device, one launch per frame (no copies of the frames through the host)."""
-    K = sim.kernels("float32")
-    model, N = batch.model, len(batch)
-    F = r.q.shape[1]
-    q, qd, rest = (_float_view(a) for a in (r.q, r.qd, r.rest))
-    stiffness = sim.instance_array(batch.stiffness.astype(np.float32), K.types.scalar, device)
-    mode = {"muscle": 0, "joint": 1}[batch.spring_mode]
-    m = sim.upload_model(model, device, "float32")
-    s = sim.make_scratch("float32", N, model.n_dof, device)
-    energy = sim.instance_zeros((N, F), K.types.scalar, device)
-    hand = sim.instance_zeros((N, F), K.types.vec3, device)
-    for f in range(F):
-        sim.launch(K.step.frame_outputs, N, [m, q[:, f], qd[:, f], rest[:, f], stiffness, mode,
-                                             s, energy[:, f], hand[:, f]], device)
-    return sim.to_numpy(energy), sim.to_numpy(hand)
-
-
 def lane_gait(K, rule, N: int, device: str = "cpu"):
     """The LaneGait struct of a :class:`warp_ep.gait_rule.GaitRule` for N instances (None:
     ``enabled = 0``), as gait_rule.gait_struct for the scalar kernel: the model's indices and
@@ -297,39 +271,6 @@ def lane_gait(K, rule, N: int, device: str = "cpu"):
     g.gain = lane_array(rule.gain, L.width, L.lane, device)
     g.memory = sim.instance_zeros((groups, 4), L.lane, device)
     return g
-
-
-def frame_outputs(batch, q, qd, rest, device: str = "cpu"):
-    """Energy (N, F) and hand position (N, F, 3) of recorded frames, by the scalar kernels'
-    mechanical_energy and world_point (one source for both paths), on ``device``."""
-    wp, K = sim.warp(), sim.kernels("float32")
-    model = batch.model
-    N, F, n = q.shape
-    S = model.n_springs
-    rows = N * F
-    q2, qd2 = q.reshape(rows, n), qd.reshape(rows, n)
-    rest2 = rest.reshape(rows, S)
-    stiff2 = np.repeat(batch.stiffness, F, axis=0)
-    mode = {"muscle": 0, "joint": 1}[batch.spring_mode]
-    m = sim.upload_model(model, device, "float32")
-    energy = np.empty(rows, np.float32)
-    hand = np.empty((rows, 3), np.float32)
-    cuda = str(device).startswith("cuda")
-    chunk = min(rows, FRAME_CHUNK_CUDA if cuda else FRAME_CHUNK)
-    s = sim.make_scratch("float32", chunk, n, device)
-    for lo in range(0, rows, chunk):
-        hi = min(rows, lo + chunk)
-
-        def arr(a, lo=lo, hi=hi):
-            return sim.instance_array(a[lo:hi].astype(np.float32), K.types.scalar, device)
-
-        e_dev = wp.zeros(hi - lo, dtype=K.types.scalar, device=device)
-        h_dev = wp.zeros(hi - lo, dtype=K.types.vec3, device=device)
-        sim.launch(K.step.frame_outputs, hi - lo,
-                   [m, arr(q2), arr(qd2), arr(rest2), arr(stiff2), mode, s, e_dev, h_dev], device)
-        energy[lo:hi] = e_dev.numpy()
-        hand[lo:hi] = h_dev.numpy()
-    return energy.reshape(N, F), hand.reshape(N, F, 3)
 
 
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
