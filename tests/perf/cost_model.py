@@ -10,9 +10,14 @@ scalar element of a per-instance global array (state, scratch, parameters) read 
 counted each time the source accesses it, at 4 bytes (float32), with no credit for caches: on a
 GPU with instance scratch in global memory this is the DRAM-or-L2 traffic; on the CPU the
 12 KB of one humanoid's scratch stays in L1, so bytes do not limit it there. Shared model data
-(the same for every instance, read-only, cache resident) is not counted. The per-stage constants below are read off
-kernels/kinematics.py, springs.py, contacts.py, dynamics.py and step.py (revolute joints, muscle
-springs on two moving bodies, every contact sphere in contact: the upper bound).
+(the same for every instance, read-only, cache resident) is not counted. The per-stage constants
+below are read off kernels/kinematics.py, springs.py, contacts.py, dynamics.py and step.py
+(revolute joints, muscle springs on two moving bodies, every contact sphere in contact: the upper
+bound). ``bytes_lanes`` counts the lane kernel (kernels/simd.py, simd_contacts.py,
+simd_step.py) the same way: its passes touch the same per-body elements as the scalar kernel's
+(rotations, origins, motion subspaces, velocities, velocity-product terms, forces, U, 1/D, u,
+accelerations), but an articulated inertia is its 21 independent entries (with the bias force
+27 numbers per access instead of 42).
 """
 
 import json
@@ -29,6 +34,7 @@ FLOPS_SPRING, FLOPS_SPHERE, FLOPS_DOF = 117, 120, 10
 # articulated inertia and bias force (36 + 6 = 42 numbers per access), counted in count()
 ELEMS_BODY_FIXED = 31 + 25 + 7 + 37 + 8 + 33
 ART = 42
+ART_LANES = 21 + 6
 # per muscle spring: K, B, rest; R, x and v of both bodies; f_ext of both read and written;
 # the rest-length ramp (ramp_from, EP rest length, rest written)
 ELEMS_SPRING = 3 + 2 * (9 + 3 + 6) + 2 * 12 + 3
@@ -38,6 +44,14 @@ ELEMS_SPHERE = 9 + 3 + 6 + 6 + 2 + 1 + 12
 ELEMS_DOF = 5 + 2 + 2
 
 
+def art_traffic(children, parent, art: int) -> int:
+    """Articulated inertia and bias force elements of the fused pass: a body reads its sums only
+    if it has children; a parent's first-reached child writes them, the others read-modify-write."""
+    n = len(parent)
+    return sum((art if children[b] else 0) for b in range(n)) + sum(
+        (art if b == max(children[parent[b]]) else 2 * art) for b in range(n) if parent[b] >= 0)
+
+
 def count(model) -> dict:
     parent = list(model.parent)
     n = len(parent)
@@ -45,16 +59,14 @@ def count(model) -> dict:
     # world-frame ABA with a separate pass 1b (before commit "fuse pass 1b"): I^A_b written in
     # 1b, read in 2, and every child read-modify-writes its parent's sums
     unfused = sum(ART + ART + (2 * ART if parent[b] >= 0 else 0) for b in range(n))
-    # fused: a body reads its sums only if it has children; a parent's first-reached child
-    # writes them, the others read-modify-write
-    fused = sum((ART if children[b] else 0) for b in range(n)) + sum(
-        (ART if b == max(children[parent[b]]) else 2 * ART) for b in range(n) if parent[b] >= 0)
+    fused = art_traffic(children, parent, ART)
     S, C = model.n_springs, model.n_contacts if model.meta.get("base") == "planar" else 0
     flops = n * sum(FLOPS_BODY.values()) + S * FLOPS_SPRING + C * FLOPS_SPHERE + n * FLOPS_DOF
     other = n * ELEMS_BODY_FIXED + S * ELEMS_SPRING + C * ELEMS_SPHERE + n * ELEMS_DOF
     return {"model": model.name, "bodies": n, "springs": S, "contact_spheres": C,
             "flops": flops, "sincos": n, "bytes_unfused": 4 * (other + unfused),
-            "bytes_fused": 4 * (other + fused)}
+            "bytes_fused": 4 * (other + fused),
+            "bytes_lanes": 4 * (other + art_traffic(children, parent, ART_LANES))}
 
 
 # machine figures used for the ceilings (see docs/performance.md for where they come from)
@@ -69,6 +81,7 @@ if __name__ == "__main__":
         c["cpu_scalar_ceiling_M"] = CPU_SCALAR_FLOPS / c["flops"] / 1e6
         c["cpu_simd_ceiling_M"] = c["cpu_scalar_ceiling_M"] * CPU_SIMD_LANES
         c["h100_dram_ceiling_M"] = H100_DRAM / c["bytes_fused"] / 1e6
+        c["h100_dram_ceiling_lanes_M"] = H100_DRAM / c["bytes_lanes"] / 1e6
         c["h100_flop_ceiling_M"] = H100_FP32 / c["flops"] / 1e6
         print(json.dumps({k: (round(v, 2) if isinstance(v, float) else v)
                           for k, v in c.items()}))
