@@ -80,6 +80,8 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
     @wp.struct
     class LaneParams:
         joint_rot_identity: wp.array(dtype=wp.int32)  # 1 where joint_rot is the identity
+        body_spring: wp.array(dtype=wp.int32)  # [body] muscle spring to its parent (-1: none)
+        spring_in_pass: wp.array(dtype=wp.int32)  # [spring] 1: applied by tree_pass
         stiffness: wp.array2d(dtype=lane)  # [group, spring]
         damping: wp.array2d(dtype=lane)
         ep_rest: wp.array3d(dtype=lane)  # [group, ep, spring]
@@ -182,11 +184,101 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             s.tau[g, b] = lane()
 
     @wp.func
+    def spring_force(p: LaneParams, g: int, k: int, a: lane3, b: lane3, va: lane3, vb: lane3,
+                     rest: wp.array2d(dtype=lane)):
+        """The force on body b of muscle spring k from point a to point b (velocities va, vb):
+        -F u with the tension F = K (l - l_r) + B dl/dt (Eq. 6), u = (b - a) / l."""
+        delta = b - a
+        length = L.sqrt(L.dot3(delta, delta))
+        unit = L.scale3(delta, wp.cw_div(lane(f32(1.0)), length))
+        length_rate = L.dot3(unit, vb - va)
+        tension = L.mul(p.stiffness[g, k], length - rest[g, k]) + L.mul(p.damping[g, k],
+                                                                          length_rate)
+        return L.scale3(unit, -tension)
+
+    @wp.func
+    def tree_pass(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                  qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
+        """forward_kinematics, body_velocities and the muscle springs that join a body to its
+        parent (p.body_spring) in one root-to-leaves pass, with the same arithmetic in the same
+        order: a body's rotation, origin, motion subspace and velocity stay in registers for
+        its velocity and its spring, and its force sums start there, so that the spring reloads
+        nothing but its parent's forces (on a GPU the lane kernel is DRAM-bound:
+        docs/performance.md). The other springs follow in apply_springs."""
+        for b in range(m.n_dof):
+            parent = m.parent[b]
+            frame_rot = L.broadcast33(m.joint_rot[b])
+            frame_pos = L.broadcast3(m.joint_pos[b])
+            parent_rot = frame_rot
+            parent_pos = lane3()
+            parent_w = lane3()
+            parent_v = lane3()
+            if parent >= 0:
+                parent_rot = L.load33(s.rot, g, parent)
+                parent_pos = L.load3(s.pos, g, parent)
+                frame_pos = parent_pos + L.rotate_const(parent_rot, m.joint_pos[b])
+                if p.joint_rot_identity[b] != 0:
+                    frame_rot = parent_rot
+                else:
+                    frame_rot = L.matmul33_const(parent_rot, m.joint_rot[b])
+                parent_w = L.load3(s.vel_w, g, parent)
+                parent_v = L.load3(s.vel_v, g, parent)
+            axis = L.rotate_const(frame_rot, m.joint_axis[b])
+            rot = frame_rot
+            pos = frame_pos
+            s_top = lane3()
+            s_bottom = axis
+            if m.joint_type[b] == 0:
+                sn, c = L.sincos(q[g, b])
+                rot = L.matmul33(frame_rot, L.axis_angle(m.joint_axis[b], c, sn))
+                s_top = axis
+                s_bottom = L.cross3(frame_pos, axis)
+            else:
+                pos = frame_pos + L.scale3(axis, q[g, b])
+            L.store33(s.rot, g, b, rot)
+            L.store3(s.pos, g, b, pos)
+            L.store3(s.s_top, g, b, s_top)
+            L.store3(s.s_bottom, g, b, s_bottom)
+            joint_w = L.scale3(s_top, qd[g, b])
+            joint_v = L.scale3(s_bottom, qd[g, b])
+            w = parent_w + joint_w
+            v = parent_v + joint_v
+            L.store3(s.vel_w, g, b, w)
+            L.store3(s.vel_v, g, b, v)
+            bias_w, bias_v = L.cross_motion(w, v, joint_w, joint_v)
+            L.store3(s.bias_w, g, b, bias_w)
+            L.store3(s.bias_v, g, b, bias_v)
+            f_n = lane3()
+            f_f = lane3()
+            k = p.body_spring[b]
+            if k >= 0:
+                a = L.broadcast3(m.spring_point_a[k])
+                va = lane3()
+                if parent >= 0:
+                    a = parent_pos + L.rotate_const(parent_rot, m.spring_point_a[k])
+                    va = L.point_velocity(parent_w, parent_v, a)
+                point_b = pos + L.rotate_const(rot, m.spring_point_b[k])
+                force_on_b = spring_force(p, g, k, a, point_b, va,
+                                          L.point_velocity(w, v, point_b), rest)
+                f_n = f_n + L.cross3(point_b, force_on_b)
+                f_f = f_f + force_on_b
+                if parent >= 0:
+                    L.store3(s.f_n, g, parent, L.load3(s.f_n, g, parent) - L.cross3(a, force_on_b))
+                    L.store3(s.f_f, g, parent, L.load3(s.f_f, g, parent) - force_on_b)
+            L.store3(s.f_n, g, b, f_n)
+            L.store3(s.f_f, g, b, f_f)
+            s.tau[g, b] = lane()
+
+    @wp.func
     def apply_springs(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
                       qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
-        """springs.apply_springs over lanes: tension K (l - l_r) + B dl/dt (Eq. 6) pulling b by
-        -F u and a by +F u, or the joint spring -K (q - q_r) - B qd."""
+        """springs.apply_springs over lanes (at one lane only the springs tree_pass left):
+        tension K (l - l_r) + B dl/dt (Eq. 6) pulling b by -F u and a by +F u, or the joint
+        spring -K (q - q_r) - B qd."""
         for k in range(m.n_springs):
+            if wp.static(W == 1):
+                if p.spring_in_pass[k] != 0:
+                    continue
             K = p.stiffness[g, k]
             B = p.damping[g, k]
             if p.spring_mode == 0:
@@ -194,17 +286,12 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                 body_b = m.spring_body_b[k]
                 a = world_point(g, body_a, m.spring_point_a[k], s)
                 b = world_point(g, body_b, m.spring_point_b[k], s)
-                delta = b - a
-                length = L.sqrt(L.dot3(delta, delta))
-                unit = L.scale3(delta, wp.cw_div(lane(f32(1.0)), length))
                 va = lane3()
                 if body_a >= 0:
                     va = L.point_velocity(L.load3(s.vel_w, g, body_a),
                                           L.load3(s.vel_v, g, body_a), a)
                 vb = L.point_velocity(L.load3(s.vel_w, g, body_b), L.load3(s.vel_v, g, body_b), b)
-                length_rate = L.dot3(unit, vb - va)
-                tension = L.mul(K, length - rest[g, k]) + L.mul(B, length_rate)
-                force_on_b = L.scale3(unit, -tension)
+                force_on_b = spring_force(p, g, k, a, b, va, vb, rest)
                 L.store3(s.f_n, g, body_b, L.load3(s.f_n, g, body_b) + L.cross3(b, force_on_b))
                 L.store3(s.f_f, g, body_b, L.load3(s.f_f, g, body_b) + force_on_b)
                 if body_a >= 0:
@@ -279,8 +366,14 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                          qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane),
                          c: LaneContact, update_contacts: int, s: LaneScratch):
         """dynamics.forward_dynamics over lanes; ``update_contacts`` moves the anchors."""
-        forward_kinematics(m, p, g, q, s)
-        body_velocities(m, g, qd, s)
+        if wp.static(W == 1):
+            # one lane per thread (CUDA): the fused pass, about 20 % fewer bytes per step
+            tree_pass(m, p, g, q, qd, rest, s)
+        else:
+            # 8 lanes (CPU): separate passes; fused, the live lane values spill the vector
+            # registers and the step is about 20 % slower (docs/performance.md)
+            forward_kinematics(m, p, g, q, s)
+            body_velocities(m, g, qd, s)
         apply_springs(m, p, g, q, qd, rest, s)
         contacts.apply_contacts(m, g, c, update_contacts, s)
         articulated_body(m, g, s)

@@ -131,6 +131,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     m = sim.upload_model(model, device, "float32")
     p = S_.LaneParams()
     p.joint_rot_identity = _joint_rot_identity(model, device)
+    p.body_spring, p.spring_in_pass = _springs_in_tree_pass(model, batch.spring_mode, device)
     p.stiffness, p.damping = lanes(batch.stiffness), lanes(batch.damping)
     p.ep_rest, p.ep_q = lanes(ep_rest), lanes(batch.ep_q)
     p.ramp_steps = lanes(batch.ramp_steps, L.ilane, np.int32)
@@ -215,6 +216,21 @@ def _set_floating_origin(p, model, L) -> None:
     p.recentre_axis = L.vec3(*axis)
 
 
+def _springs_in_tree_pass(model, spring_mode: str, device: str):
+    """(body_spring [body], spring_in_pass [spring]): the muscle springs that simd.tree_pass
+    applies, one per body, joining the body to its parent (the world for a root); the rest, and
+    every joint spring, are applied by simd.apply_springs."""
+    body_spring = np.full(model.n_dof, -1, np.int32)
+    in_pass = np.zeros(model.n_springs, np.int32)
+    if spring_mode == "muscle":
+        for k in range(model.n_springs):
+            b, a = int(model.spring_body_b[k]), int(model.spring_body_a[k])
+            if b >= 0 and a == int(model.parent[b]) and body_spring[b] < 0:
+                body_spring[b], in_pass[k] = k, 1
+    int32 = sim.warp().int32
+    return sim.to_device(body_spring, int32, device), sim.to_device(in_pass, int32, device)
+
+
 def _joint_rot_identity(model, device: str):
     """1 where a joint's fixed rotation is the identity (the kernels skip that product)."""
     flags = np.array([np.allclose(r, np.eye(3), atol=0.0) for r in model.joint_rot], np.int32)
@@ -295,6 +311,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 
     p = S_.LaneParams()
     p.joint_rot_identity = _joint_rot_identity(model, device)
+    p.body_spring, p.spring_in_pass = _springs_in_tree_pass(model, spring_mode, device)
     p.stiffness, p.damping = lanes(stiffness, (M, S)), lanes(damping, (M, S))
     p.spring_mode = {"muscle": 0, "joint": 1}[spring_mode]
     x = S_.LaneState()

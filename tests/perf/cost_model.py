@@ -17,7 +17,11 @@ bound). ``bytes_lanes`` counts the lane kernel (kernels/simd.py, simd_contacts.p
 simd_step.py) the same way: its passes touch the same per-body elements as the scalar kernel's
 (rotations, origins, motion subspaces, velocities, velocity-product terms, forces, U, 1/D, u,
 accelerations), but an articulated inertia is its 21 independent entries (with the bias force
-27 numbers per access instead of 42).
+27 numbers per access instead of 42). ``bytes_lanes_cuda``: the lane kernel at one lane per
+thread (CUDA), whose simd.tree_pass fuses kinematics, velocities and each body's spring to its
+parent: the velocities reuse the motion subspace in registers (6 fewer reads per body), and such
+a spring reads only K, B, its rest length and its parent's forces (read and written), the
+child's forces starting in registers.
 """
 
 import json
@@ -38,6 +42,8 @@ ART_LANES = 21 + 6
 # per muscle spring: K, B, rest; R, x and v of both bodies; f_ext of both read and written;
 # the rest-length ramp (ramp_from, EP rest length, rest written)
 ELEMS_SPRING = 3 + 2 * (9 + 3 + 6) + 2 * 12 + 3
+ELEMS_SPRING_IN_PASS = 3 + 12 + 3
+ELEMS_BODY_SAVED_IN_PASS = 6
 # per sphere: R, x, v of its body, anchor read and written, anchored, normal force, f_ext r/w
 ELEMS_SPHERE = 9 + 3 + 6 + 6 + 2 + 1 + 12
 # per dof of step logic: Euler (qd, qdd, q read; qd, q written), divergence (q, qd), EP switch
@@ -60,13 +66,18 @@ def count(model) -> dict:
     # 1b, read in 2, and every child read-modify-writes its parent's sums
     unfused = sum(ART + ART + (2 * ART if parent[b] >= 0 else 0) for b in range(n))
     fused = art_traffic(children, parent, ART)
+    in_pass = sum(1 for k in range(model.n_springs)  # as warp_ep.simd._springs_in_tree_pass
+                  if model.spring_body_a[k] == parent[model.spring_body_b[k]])
     S, C = model.n_springs, model.n_contacts if model.meta.get("base") == "planar" else 0
     flops = n * sum(FLOPS_BODY.values()) + S * FLOPS_SPRING + C * FLOPS_SPHERE + n * FLOPS_DOF
     other = n * ELEMS_BODY_FIXED + S * ELEMS_SPRING + C * ELEMS_SPHERE + n * ELEMS_DOF
     return {"model": model.name, "bodies": n, "springs": S, "contact_spheres": C,
             "flops": flops, "sincos": n, "bytes_unfused": 4 * (other + unfused),
             "bytes_fused": 4 * (other + fused),
-            "bytes_lanes": 4 * (other + art_traffic(children, parent, ART_LANES))}
+            "bytes_lanes": 4 * (other + art_traffic(children, parent, ART_LANES)),
+            "bytes_lanes_cuda": 4 * (other + art_traffic(children, parent, ART_LANES)
+                                     - n * ELEMS_BODY_SAVED_IN_PASS
+                                     - in_pass * (ELEMS_SPRING - ELEMS_SPRING_IN_PASS))}
 
 
 # machine figures used for the ceilings (see docs/performance.md for where they come from)
@@ -82,6 +93,7 @@ if __name__ == "__main__":
         c["cpu_simd_ceiling_M"] = c["cpu_scalar_ceiling_M"] * CPU_SIMD_LANES
         c["h100_dram_ceiling_M"] = H100_DRAM / c["bytes_fused"] / 1e6
         c["h100_dram_ceiling_lanes_M"] = H100_DRAM / c["bytes_lanes"] / 1e6
+        c["h100_dram_ceiling_lanes_cuda_M"] = H100_DRAM / c["bytes_lanes_cuda"] / 1e6
         c["h100_flop_ceiling_M"] = H100_FP32 / c["flops"] / 1e6
         print(json.dumps({k: (round(v, 2) if isinstance(v, float) else v)
                           for k, v in c.items()}))
