@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Next GPU session (after .gpu/install.sh): what session 4 left unmeasured, one mode per call.
-#   bash tests/gpu/session6.sh tests | bench | sweep | sweep-scalar
+#   bash tests/gpu/session6.sh tests | long | bench | sweep | sweep-scalar
 # tests: every CUDA test (the lane-kernel parity tests were loosened after their first run);
+# long: the lane kernel's own rate (131072 x 4000 steps) with the fused tree pass, then the same
+#   from .gpu/old (a git archive of the commit before it, carried; its COMMIT file names it);
 # bench: warp-ep bench, both kernels, 300 and 1000 steps, with kernel_seconds, vs MuJoCo Warp;
 # sweep: the 10^6-reach sweep on the lane kernel with the device-side frame outputs
 #   (WARP_EP_CUDA_AUTO=simd); sweep-scalar: the same on the scalar kernel, for the ratio.
@@ -14,6 +16,15 @@ nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | t
 case "${1:-tests}" in
 tests)
     python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 | tee $OUT/cuda_tests.txt ;;
+long)
+    python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
+        --batch 131072 --steps 4000 --repeats 1 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
+    ln -sfn ../kernels .gpu/old/warp_ep/kernels
+    echo "old: $(cat .gpu/old/COMMIT)" | tee -a $OUT/long.jsonl
+    (cd .gpu/old && PYTHONPATH=/tmp/site:$PWD python3 tests/gpu/bench_lanes.py --model humanoid \
+        --model humanoid-walk --width 1 --batch 131072 --steps 4000 --repeats 1 \
+        2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl)
+    tail -5 $OUT/long_err.txt ;;
 bench)
     for model in humanoid humanoid-walk; do
         for steps in 300 1000; do
