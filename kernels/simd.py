@@ -302,16 +302,23 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                 s.tau[g, j] = s.tau[g, j] - L.mul(K, q[g, j] - rest[g, k]) - L.mul(B, qd[g, j])
 
     @wp.func
+    def body_momentum(m: ModelArrays, g: int, b: int, s: LaneScratch):
+        """Body b's spatial inertia I_b at the world origin, world centre of mass, spatial
+        velocity (w, v) and momentum I_b (w, v) (dynamics.body_inertia_world over lanes)."""
+        R = L.load33(s.rot, g, b)
+        com = L.load3(s.pos, g, b) + L.rotate_const(R, m.body_com[b])
+        inertia = L.rigid_inertia(m.body_mass[b], com, R, m.body_inertia[b])
+        w = L.load3(s.vel_w, g, b)
+        v = L.load3(s.vel_v, g, b)
+        mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
+        return inertia, com, w, v, mom_top, mom_bottom
+
+    @wp.func
     def articulated_body(m: ModelArrays, g: int, s: LaneScratch):
         """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
-            R = L.load33(s.rot, g, b)
-            com = L.load3(s.pos, g, b) + L.rotate_const(R, m.body_com[b])
-            inertia = L.rigid_inertia(m.body_mass[b], com, R, m.body_inertia[b])
-            w = L.load3(s.vel_w, g, b)
-            v = L.load3(s.vel_v, g, b)
-            mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
+            inertia, com, w, v, mom_top, mom_bottom = body_momentum(m, g, b, s)
             force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
             force_n = force_n - L.load3(s.f_n, g, b)
             force_f = force_f - L.load3(s.f_f, g, b)
@@ -381,5 +388,6 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
                            forward_dynamics=forward_dynamics, forward_kinematics=forward_kinematics,
-                           body_velocities=body_velocities, world_point=world_point, gait=gait,
+                           body_velocities=body_velocities, world_point=world_point,
+                           body_momentum=body_momentum, gait=gait,
                            module=module)

@@ -53,12 +53,7 @@ def make_simd_frames(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamesp
         simd.body_velocities(m, g, qd, s)
         energy = lane()
         for b in range(m.n_dof):
-            R = L.load33(s.rot, g, b)
-            com = L.load3(s.pos, g, b) + L.rotate_const(R, m.body_com[b])
-            inertia = L.rigid_inertia(m.body_mass[b], com, R, m.body_inertia[b])
-            w = L.load3(s.vel_w, g, b)
-            v = L.load3(s.vel_v, g, b)
-            mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
+            _inertia, com, w, v, mom_top, mom_bottom = simd.body_momentum(m, g, b, s)
             kinetic = f32(0.5) * (L.dot3(w, mom_top) + L.dot3(v, mom_bottom))
             energy = energy + kinetic - m.body_mass[b] * L.dot3_const(m.gravity, com)
         return energy + spring_energy(m, p, g, q, rest, s)
