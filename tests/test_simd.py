@@ -279,3 +279,55 @@ def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, mo
     assert np.isfinite(ref.contact_force).any() and (np.nan_to_num(ref.contact_force) > 0).any()
     for field in ("q", "qd", "hand", "energy", "contact_force", "status", "ep_start_step"):
         assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field
+
+
+def _arm_with_an_antagonist():
+    """arm3 plus a second (extensor-side) spring across the elbow: the one-lane tree pass
+    applies one spring per body, so it leaves this one to apply_springs."""
+    from warp_ep.models.builder import ModelBuilder
+
+    b = ModelBuilder("arm3_biarticular")
+    for k in range(ARM.n_dof):
+        b.add_body(f"link{k}", int(ARM.parent[k]), axis=ARM.joint_axis[k],
+                   pos=ARM.joint_pos[k], limits=(ARM.joint_lower[k], ARM.joint_upper[k]),
+                   mass=ARM.body_mass[k], com=ARM.body_com[k], inertia=ARM.body_inertia[k],
+                   q_initial=ARM.q_initial[k])
+    for k in range(ARM.n_springs):
+        b.add_spring(f"s{k}", int(ARM.spring_body_a[k]), ARM.spring_point_a[k],
+                     int(ARM.spring_body_b[k]), ARM.spring_point_b[k],
+                     ARM.spring_stiffness[k], ARM.spring_damping[k])
+    flip = np.array([1.0, 1.0, -1.0])  # the other side of the segments
+    b.add_spring("elbow_extensor", 0, ARM.spring_point_a[1] * flip, 1,
+                 ARM.spring_point_b[1] * flip, ARM.spring_stiffness[1], ARM.spring_damping[1])
+    return b.build(end_effector=("link2", (0.2, 0.0, 0.0)), check_springs=False)
+
+
+def test_the_one_lane_tree_pass_gives_the_separate_passes_accelerations():
+    """At one lane per thread (CUDA) kinematics, velocities and each body's spring to its parent
+    run in one pass (simd.tree_pass), other springs in apply_springs; at 8 lanes (CPU) all in
+    separate passes. Same arithmetic in the same order: identical accelerations, with and
+    without a second spring on one joint, and close to the float64 scalar ABA."""
+    from warp_ep.simd import _springs_in_tree_pass
+
+    arm2 = _arm_with_an_antagonist()
+    for model in (HUMANOID, ARM, arm2):
+        body_spring, in_pass = (a.numpy() for a in _springs_in_tree_pass(model, "muscle", "cpu"))
+        first = np.array([k == np.flatnonzero(model.spring_body_b == model.spring_body_b[k])[0]
+                          for k in range(model.n_springs)])  # every spring spans one joint
+        assert np.array_equal(in_pass == 1, first)
+        assert np.array_equal(body_spring[model.spring_body_b[first]], np.flatnonzero(first))
+        q, qd, rest, K, B = random_states(model, 11, seed=4)
+        one = forward_dynamics_simd(model, q, qd, rest, K, B, width=1)
+        eight = forward_dynamics_simd(model, q, qd, rest, K, B, width=8)
+        assert np.array_equal(one, eight)
+        ref = forward_dynamics(model, q, qd, rest, K, B, precision="float64")
+        assert np.abs(one - ref).max() < 1e-3 * np.abs(ref).max()
+    assert not _springs_in_tree_pass(arm2, "muscle", "cpu")[1].numpy()[-1]
+    assert not _springs_in_tree_pass(ARM, "joint", "cpu")[1].numpy().any()
+    # the second spring matters: without it the accelerations differ
+    q, qd, rest, K, B = random_states(arm2, 5, seed=1)
+    K[:, -1] = 0.0
+    B[:, -1] = 0.0
+    weak = forward_dynamics_simd(arm2, q, qd, rest, K, B, width=1)
+    q, qd, rest, K, B = random_states(arm2, 5, seed=1)
+    assert np.abs(weak - forward_dynamics_simd(arm2, q, qd, rest, K, B, width=1)).max() > 1e-2
