@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Next GPU session (after .gpu/install.sh): what session 4 left unmeasured, one mode per call.
-#   bash tests/gpu/session6.sh tests | long | bench | sweep | sweep-scalar
+#   bash tests/gpu/session6.sh tests | long | bench | bench-walk | sweep | sweep-scalar
 # tests: every CUDA test (the lane-kernel parity tests were loosened after their first run);
 # long: the lane kernel's own rate (131072 x 4000 steps) with the fused tree pass, then the same
 #   from .gpu/old (a git archive of the commit before it, carried; its COMMIT file names it);
-# bench: warp-ep bench, both kernels, 300 and 1000 steps, with kernel_seconds, vs MuJoCo Warp;
+# bench (humanoid) / bench-walk (humanoid-walk): warp-ep bench, both kernels, 300 and 1000
+#   steps, batches 32768 and 65536, with kernel_seconds, against MuJoCo Warp (one call each:
+#   MuJoCo Warp's compile and runs take minutes);
 # sweep: the 10^6-reach sweep on the lane kernel with the device-side frame outputs
 #   (WARP_EP_CUDA_AUTO=simd); sweep-scalar: the same on the scalar kernel, for the ratio.
 # If the lane sweep is faster, set warp_ep.simd.AUTO_ON_CUDA = True and say so in
@@ -25,16 +27,15 @@ long)
         --model humanoid-walk --width 1 --batch 131072 --steps 4000 --repeats 1 \
         2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl)
     tail -5 $OUT/long_err.txt ;;
-bench)
-    for model in humanoid humanoid-walk; do
-        for steps in 300 1000; do
-            python3 -m warp_ep.cli bench --model $model --batch 32768 --batch 65536 \
-                --steps $steps --device cuda --kernel simd --vs-mujoco --repeats 2 \
-                2>>$OUT/bench_err.txt | tee -a $OUT/bench.jsonl
-            python3 -m warp_ep.cli bench --model $model --batch 32768 --batch 65536 \
-                --steps $steps --device cuda --kernel scalar --repeats 2 \
-                2>>$OUT/bench_err.txt | tee -a $OUT/bench.jsonl
-        done
+bench|bench-walk)
+    model=humanoid; [ "$1" = bench-walk ] && model=humanoid-walk
+    for steps in 300 1000; do
+        python3 -m warp_ep.cli bench --model $model --batch 32768 --batch 65536 \
+            --steps $steps --device cuda --kernel simd --vs-mujoco --repeats 2 \
+            2>>$OUT/bench_err.txt | tee -a $OUT/bench.jsonl
+        python3 -m warp_ep.cli bench --model $model --batch 32768 --batch 65536 \
+            --steps $steps --device cuda --kernel scalar --repeats 2 \
+            2>>$OUT/bench_err.txt | tee -a $OUT/bench.jsonl
     done
     tail -5 $OUT/bench_err.txt ;;
 sweep)
