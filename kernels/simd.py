@@ -134,9 +134,75 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     # ---- kinematics, velocities, springs, ABA --------------------------------------------------
     @wp.func
+    def body_frame(m: ModelArrays, p: LaneParams, g: int, b: int, q: wp.array2d(dtype=lane),
+                   s: LaneScratch):
+        """kinematics.forward_kinematics for body b: its world rotation R_b, origin x_b and
+        motion subspace S_b = (s_top, s_bottom) from its parent's (read from s) and q_b, stored
+        in s; returned with the parent's rotation and origin (the world's for a root)."""
+        parent = m.parent[b]
+        frame_rot = L.broadcast33(m.joint_rot[b])
+        frame_pos = L.broadcast3(m.joint_pos[b])
+        parent_rot = frame_rot
+        parent_pos = lane3()
+        if parent >= 0:
+            parent_rot = L.load33(s.rot, g, parent)
+            parent_pos = L.load3(s.pos, g, parent)
+            frame_pos = parent_pos + L.rotate_const(parent_rot, m.joint_pos[b])
+            if p.joint_rot_identity[b] != 0:
+                frame_rot = parent_rot
+            else:
+                frame_rot = L.matmul33_const(parent_rot, m.joint_rot[b])
+        axis = L.rotate_const(frame_rot, m.joint_axis[b])
+        rot = frame_rot
+        pos = frame_pos
+        s_top = lane3()
+        s_bottom = axis
+        if m.joint_type[b] == 0:
+            sn, c = L.sincos(q[g, b])
+            rot = L.matmul33(frame_rot, L.axis_angle(m.joint_axis[b], c, sn))
+            s_top = axis
+            s_bottom = L.cross3(frame_pos, axis)
+        else:
+            pos = frame_pos + L.scale3(axis, q[g, b])
+        L.store33(s.rot, g, b, rot)
+        L.store3(s.pos, g, b, pos)
+        L.store3(s.s_top, g, b, s_top)
+        L.store3(s.s_bottom, g, b, s_bottom)
+        return rot, pos, s_top, s_bottom, parent_rot, parent_pos
+
+    @wp.func
+    def body_velocity(g: int, b: int, parent_w: lane3, parent_v: lane3, s_top: lane3,
+                      s_bottom: lane3, qd: wp.array2d(dtype=lane), s: LaneScratch):
+        """Body b's spatial velocity v_b = v_parent + S_b qd_b and velocity-product term
+        c_b = v_b x S_b qd_b (dynamics.body_velocities for one body), stored and returned."""
+        joint_w = L.scale3(s_top, qd[g, b])
+        joint_v = L.scale3(s_bottom, qd[g, b])
+        w = parent_w + joint_w
+        v = parent_v + joint_v
+        L.store3(s.vel_w, g, b, w)
+        L.store3(s.vel_v, g, b, v)
+        bias_w, bias_v = L.cross_motion(w, v, joint_w, joint_v)
+        L.store3(s.bias_w, g, b, bias_w)
+        L.store3(s.bias_v, g, b, bias_v)
+        return w, v
+
+    @wp.func
+    def parent_velocity(m: ModelArrays, g: int, b: int, s: LaneScratch):
+        """The spatial velocity of body b's parent (zero for a root)."""
+        w = lane3()
+        v = lane3()
+        parent = m.parent[b]
+        if parent >= 0:
+            w = L.load3(s.vel_w, g, parent)
+            v = L.load3(s.vel_v, g, parent)
+        return w, v
+
+    @wp.func
     def forward_kinematics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
                            s: LaneScratch):
-        """kinematics.forward_kinematics over lanes."""
+        """kinematics.forward_kinematics over lanes: body_frame for every body, written out here
+        because calling body_frame from this loop made the 8-lane step about 7 % slower (its
+        six returned values; the one-lane tree_pass calls it)."""
         for b in range(m.n_dof):
             parent = m.parent[b]
             frame_rot = L.broadcast33(m.joint_rot[b])
@@ -163,22 +229,11 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     @wp.func
     def body_velocities(m: ModelArrays, g: int, qd: wp.array2d(dtype=lane), s: LaneScratch):
+        """dynamics.body_velocities over lanes; also clears the body forces."""
         for b in range(m.n_dof):
-            parent = m.parent[b]
-            w = lane3()
-            v = lane3()
-            if parent >= 0:
-                w = L.load3(s.vel_w, g, parent)
-                v = L.load3(s.vel_v, g, parent)
-            joint_w = L.scale3(L.load3(s.s_top, g, b), qd[g, b])
-            joint_v = L.scale3(L.load3(s.s_bottom, g, b), qd[g, b])
-            w = w + joint_w
-            v = v + joint_v
-            L.store3(s.vel_w, g, b, w)
-            L.store3(s.vel_v, g, b, v)
-            bias_w, bias_v = L.cross_motion(w, v, joint_w, joint_v)
-            L.store3(s.bias_w, g, b, bias_w)
-            L.store3(s.bias_v, g, b, bias_v)
+            parent_w, parent_v = parent_velocity(m, g, b, s)
+            _w, _v = body_velocity(g, b, parent_w, parent_v, L.load3(s.s_top, g, b),
+                                   L.load3(s.s_bottom, g, b), qd, s)
             L.store3(s.f_n, g, b, lane3())
             L.store3(s.f_f, g, b, lane3())
             s.tau[g, b] = lane()
@@ -207,47 +262,9 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         docs/performance.md). The other springs follow in apply_springs."""
         for b in range(m.n_dof):
             parent = m.parent[b]
-            frame_rot = L.broadcast33(m.joint_rot[b])
-            frame_pos = L.broadcast3(m.joint_pos[b])
-            parent_rot = frame_rot
-            parent_pos = lane3()
-            parent_w = lane3()
-            parent_v = lane3()
-            if parent >= 0:
-                parent_rot = L.load33(s.rot, g, parent)
-                parent_pos = L.load3(s.pos, g, parent)
-                frame_pos = parent_pos + L.rotate_const(parent_rot, m.joint_pos[b])
-                if p.joint_rot_identity[b] != 0:
-                    frame_rot = parent_rot
-                else:
-                    frame_rot = L.matmul33_const(parent_rot, m.joint_rot[b])
-                parent_w = L.load3(s.vel_w, g, parent)
-                parent_v = L.load3(s.vel_v, g, parent)
-            axis = L.rotate_const(frame_rot, m.joint_axis[b])
-            rot = frame_rot
-            pos = frame_pos
-            s_top = lane3()
-            s_bottom = axis
-            if m.joint_type[b] == 0:
-                sn, c = L.sincos(q[g, b])
-                rot = L.matmul33(frame_rot, L.axis_angle(m.joint_axis[b], c, sn))
-                s_top = axis
-                s_bottom = L.cross3(frame_pos, axis)
-            else:
-                pos = frame_pos + L.scale3(axis, q[g, b])
-            L.store33(s.rot, g, b, rot)
-            L.store3(s.pos, g, b, pos)
-            L.store3(s.s_top, g, b, s_top)
-            L.store3(s.s_bottom, g, b, s_bottom)
-            joint_w = L.scale3(s_top, qd[g, b])
-            joint_v = L.scale3(s_bottom, qd[g, b])
-            w = parent_w + joint_w
-            v = parent_v + joint_v
-            L.store3(s.vel_w, g, b, w)
-            L.store3(s.vel_v, g, b, v)
-            bias_w, bias_v = L.cross_motion(w, v, joint_w, joint_v)
-            L.store3(s.bias_w, g, b, bias_w)
-            L.store3(s.bias_v, g, b, bias_v)
+            rot, pos, s_top, s_bottom, parent_rot, parent_pos = body_frame(m, p, g, b, q, s)
+            parent_w, parent_v = parent_velocity(m, g, b, s)
+            w, v = body_velocity(g, b, parent_w, parent_v, s_top, s_bottom, qd, s)
             f_n = lane3()
             f_f = lane3()
             k = p.body_spring[b]
