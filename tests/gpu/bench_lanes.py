@@ -14,24 +14,13 @@ per thread and spilled (local) bytes.
 
 import argparse
 import json
-import statistics
-import time
 
+from bench_block import timed  # same folder: the warm-up-then-median timing of both benches
 import warp_ep.simd as simd_module
 from warp_ep import simulator as sim
 from warp_ep.batch import simulate
 from warp_ep.bench import bench_batch, bench_ground
 from warp_ep.models import get_model
-
-
-def timed(run, repeats):
-    run(10)  # compile and warm up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run(None)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 default_launch = sim.launch
