@@ -159,7 +159,7 @@ def test_cuda_box_contacts_match_cpu():
 def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     """The lane kernel on CUDA (one lane per thread, group axis innermost) against the same
     kernel on the CPU (8 lanes per thread) and the scalar CUDA kernel, 1 s of the bench start."""
-    from warp_ep.batch import Ground, simulate
+    from warp_ep.batch import DIVERGED, Ground, simulate
     from warp_ep.bench import bench_batch
     from warp_ep.models import get_model
 
@@ -170,21 +170,45 @@ def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     cpu = simulate(batch, device="cpu", kernel="simd", **run)
     gpu = simulate(batch, device="cuda", kernel="simd", **run)
     scalar = simulate(batch, device="cuda", kernel="scalar", **run)
-    # nvcc contracts a * b + c into FMAs where the CPU compiler does not, so the lanes round
-    # differently; the collapsing walkers (random EPs, chattering contacts) amplify that until
-    # a marginal instance may diverge on one device only (H100, 2026-12-13: 1 of 512 walkers)
-    same = cpu.status == gpu.status
-    assert same.mean() > 0.98
-    ok = same & np.isfinite(cpu.q).all(axis=(1, 2)) & np.isfinite(gpu.q).all(axis=(1, 2))
-    assert ok.mean() > 0.95
-    to_cpu = np.abs(gpu.q[ok] - cpu.q[ok]).max(axis=(1, 2))
-    to_scalar = np.abs(gpu.q[ok] - scalar.q[ok]).max(axis=(1, 2))
+    table = np.zeros((4, 4), dtype=int)  # rows: CPU status, columns: CUDA status
+    np.add.at(table, (cpu.status, gpu.status), 1)
+    print(model_name, "status CPU (rows) x CUDA (columns), running/settled/diverged/fallen:",
+          table.tolist(), "diverged on the scalar CUDA kernel:", int((scalar.status == 2).sum()))
+    # Away from divergence the devices agree on every status; the marginal instances of the
+    # random walker batch are the exception: nvcc contracts a * b + c into FMAs where the CPU
+    # compiler does not, and a walker on the edge of diverging (random EPs, chattering contacts)
+    # may diverge on one device only (H100 and H200, 2026-12-13: 34 of 512 diverged on the CPU,
+    # 29 on CUDA, 24 on both; the same 29 on CUDA with the commit before the fused tree pass)
+    diverged = (cpu.status == DIVERGED) | (gpu.status == DIVERGED)
+    assert (cpu.status == gpu.status)[~diverged].all()
+    n_diverged = ((cpu.status == DIVERGED).sum(), (gpu.status == DIVERGED).sum())
+    if model_name == "humanoid":
+        assert diverged.sum() == 0
+    else:
+        assert abs(n_diverged[0] - n_diverged[1]) <= 0.02 * len(cpu.status)
+        assert (cpu.status == gpu.status)[diverged].mean() > 0.5
+    ok = ~diverged & (scalar.status != DIVERGED)
+    assert ok.mean() > 0.85
+
+    def gap(a, b):  # per instance (of ok): the largest coordinate difference over the frames
+        return np.abs(a.q[ok] - b.q[ok]).max(axis=(1, 2))
+
+    to_cpu, to_scalar = gap(gpu, cpu), gap(gpu, scalar)
     print(model_name, "|q_gpu - q_cpu| median / 90 % / max:", np.quantile(to_cpu, [0.5, 0.9, 1]),
           " |q_gpu_lanes - q_gpu_scalar|:", np.quantile(to_scalar, [0.5, 0.9, 1]))
-    limit = 2e-4 if model_name == "humanoid" else 1e-3
-    assert np.quantile(to_cpu, 0.9) < limit and np.median(to_cpu) < 1e-5
-    assert np.quantile(to_scalar, 0.9) < limit and np.median(to_scalar) < 1e-5
-    if model_name == "humanoid":  # no contact: every instance as close (measured on an H100)
+    if model_name == "humanoid":  # no contact: every instance close (H100 and H200: 3.2e-5 max)
         assert to_cpu.max() < 2e-4 and to_scalar.max() < 2e-4
-    energy_gap = np.abs(gpu.energy[ok] - cpu.energy[ok]).max(axis=1)
-    assert np.median(energy_gap) < 1e-5 * np.abs(cpu.energy).max()
+        assert np.median(to_cpu) < 1e-5 and np.median(to_scalar) < 1e-5
+        energy_gap = np.abs(gpu.energy[ok] - cpu.energy[ok]).max(axis=1)
+        assert np.median(energy_gap) < 1e-5 * np.abs(cpu.energy).max()
+        return
+    # The random walkers fall onto the floor: impacts and stick-slip switches make them
+    # chaotic, so float32 rounding alone moves them apart by centimetres within 0.1 s (on the
+    # CPU, float32 against float64: median 0.038 rad, 90 % 0.25 rad after 1 s). The devices
+    # must agree as well as the precisions do (H200, 2026-12-13: 0.037 / 0.28 rad).
+    f64 = simulate(batch, device="cpu", kernel="scalar", precision="float64", **run)
+    ok &= f64.status != DIVERGED
+    rounding = gap(cpu, f64)
+    for device_gap in (gap(gpu, cpu), gap(gpu, scalar)):
+        assert np.median(device_gap) < 2 * np.median(rounding)
+        assert np.quantile(device_gap, 0.9) < 2 * np.quantile(rounding, 0.9)

@@ -175,6 +175,24 @@ def test_kernel_choice_and_errors():
     assert np.array_equal(auto.q, scalar.q)
 
 
+def test_auto_takes_the_lane_kernel_on_cuda_unless_told_otherwise(monkeypatch):
+    """The choice alone (no GPU needed): on CUDA "auto" means the lane kernel, measured 3.2x the
+    scalar kernel's rate on an H100; WARP_EP_CUDA_AUTO overrides it, and a typo is an error."""
+    from warp_ep.simd import choose_kernel
+
+    batch = bench_batch(ARM, 3)
+    options = dict(integrator="euler", precision="float32", device="cuda")
+    monkeypatch.delenv("WARP_EP_CUDA_AUTO", raising=False)
+    assert choose_kernel("auto", batch, **options) == "simd"
+    assert choose_kernel("auto", batch, **{**options, "precision": "float64"}) == "scalar"
+    monkeypatch.setenv("WARP_EP_CUDA_AUTO", "scalar")
+    assert choose_kernel("auto", batch, **options) == "scalar"
+    assert choose_kernel("simd", batch, **options) == "simd"
+    monkeypatch.setenv("WARP_EP_CUDA_AUTO", "lanes")
+    with pytest.raises(InputError, match="WARP_EP_CUDA_AUTO"):
+        choose_kernel("auto", batch, **options)
+
+
 WALKER = get_model("humanoid-walk")
 
 

@@ -26,10 +26,10 @@ from .gait_rule import TARGETS
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
 CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
-# "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread) only where it was
-# measured faster than the scalar kernel (docs/performance.md); the environment variable
+# "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread), measured faster than
+# the scalar kernel (docs/performance.md, H100: 103 against 32 M/s); the environment variable
 # WARP_EP_CUDA_AUTO=simd|scalar overrides it (benchmarks of whole sweeps)
-AUTO_ON_CUDA = False
+AUTO_ON_CUDA = True  # session 5: the 10^6-reach sweep 63.2 s against 78.8 s (H100)
 
 
 def check_kernel(kernel: str) -> str:
