@@ -107,13 +107,37 @@ def test_bad_batch_inputs_name_the_field(kwargs, field):
     (dict(dt=0.0), "dt"), (dict(duration=-1.0), "duration"), (dict(integrator="leapfrog"),
                                                                "integrator"),
     (dict(device="gpu0"), "device"), (dict(precision="float16"), "precision"),
-    (dict(record_every=0), "record_every"),
+    (dict(record_every=0), "record_every"), (dict(outputs=("hand", "joints")), "outputs"),
 ])
 def test_bad_run_options_name_the_field(kwargs, field):
     batch = Batch.build(ARM, ARM.q_initial[None])
     with pytest.raises(InputError) as err:
         simulate(batch, **kwargs)
     assert str(err.value).startswith(field)
+
+
+@pytest.mark.parametrize("kernel, workers", [("scalar", 1), ("simd", 1), ("simd", 2)])
+def test_outputs_brings_back_only_the_named_frames(kernel, workers):
+    """simulate(outputs=...) returns the named per-frame arrays as the full run does and the
+    others with 0 frames; statuses and EP switch steps always come back."""
+    from warp_ep.batch import FRAME_OUTPUTS
+
+    batch = random_batch(19, seed=4)
+    run = dict(duration=0.2, record_every=20, kernel=kernel, workers=workers)
+    full = simulate(batch, **run)
+    hand_only = simulate(batch, outputs=("hand",), **run)
+    assert len(hand_only) == 19 and hand_only.hand.shape == (19, 11, 3)
+    assert np.array_equal(hand_only.hand, full.hand, equal_nan=True)
+    assert np.array_equal(hand_only.status, full.status)
+    assert np.array_equal(hand_only.ep_start_step, full.ep_start_step)
+    for name in FRAME_OUTPUTS:
+        if name != "hand":
+            skipped, kept = getattr(hand_only, name), getattr(full, name)
+            assert skipped.shape == (19, 0, *kept.shape[2:]), name
+    energy_and_q = simulate(batch, outputs=["energy", "q"], **run)
+    assert np.array_equal(energy_and_q.energy, full.energy, equal_nan=True)
+    assert np.array_equal(energy_and_q.q, full.q, equal_nan=True)
+    assert energy_and_q.hand.shape == (19, 0, 3) and energy_and_q.qd.shape == (19, 0, 3)
 
 
 def test_unknown_model_name():

@@ -26,6 +26,10 @@ from .simd import choose_kernel, simulate_simd
 from .trajectory import Trajectory
 
 RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
+#: the Trajectory arrays with one entry per recorded frame; ``simulate(outputs=...)`` names
+#: the ones a caller needs, the others come back with 0 frames (no device-to-host copy)
+FRAME_OUTPUTS = ("q", "qd", "hand", "energy", "contact_force", "object_pose",
+                 "object_velocity", "object_force", "hand_force", "table_force", "box_force")
 
 INTEGRATORS = {"euler": 0, "rk4": 1}
 SPRING_MODES = {"muscle": 0, "joint": 1}
@@ -242,7 +246,7 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
              ground: Ground | None = None, fall_body: str | None = None,
              fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
              hand_contact=None, boxes=None, box_contact=None,
-             kernel: str = "auto") -> Trajectory:
+             kernel: str = "auto", outputs=None) -> Trajectory:
     """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
     ``ground`` switches on contact of the model's contact spheres with a ground plane; an
     instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
@@ -256,9 +260,14 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
     ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
     8 instances per thread in SIMD lanes: float32, euler, ground contact, hold times, cyclic
     schedules, pushes and the floating origin, no gait rule, cylinder or boxes;
-    :mod:`warp_ep.simd`) or "auto" (simd where it applies)."""
+    :mod:`warp_ep.simd`) or "auto" (simd where it applies).
+
+    ``outputs``: the per-frame arrays to return (names from FRAME_OUTPUTS; None: all). The rest
+    come back with 0 frames, shape (N, 0, ...): a sweep that scores the hand path alone skips
+    copying q and qd (two thirds of a humanoid recorder) off the device."""
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
+    outputs = check_outputs(outputs)
     kernel = choose_kernel(kernel, batch, integrator=integrator, device=device,
                            precision=precision, ground=ground, fall_body=fall_body,
                            cylinder=cylinder, boxes=boxes)
@@ -269,14 +278,31 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
                                   settle_speed=settle_speed, ground=ground,
                                   fall_body=fall_body, fall_height=fall_height,
                                   cylinder=cylinder, table=table, hand_contact=hand_contact,
-                                  boxes=boxes, box_contact=box_contact, kernel=kernel)
+                                  boxes=boxes, box_contact=box_contact, kernel=kernel,
+                                  outputs=outputs)
     return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
                          launch_steps=launch_steps, ground=ground, fall_body=fall_body,
                          fall_height=fall_height, cylinder=cylinder, table=table,
                          hand_contact=hand_contact, boxes=boxes, box_contact=box_contact,
-                         kernel=kernel)
+                         kernel=kernel, outputs=outputs)
+
+
+def check_outputs(outputs) -> frozenset:
+    """The set of FRAME_OUTPUTS names in ``outputs`` (None: all of them)."""
+    if outputs is None:
+        return frozenset(FRAME_OUTPUTS)
+    names = (outputs,) if isinstance(outputs, str) else tuple(outputs)
+    for name in names:
+        if name not in FRAME_OUTPUTS:
+            raise InputError("outputs", name, f"must be among {list(FRAME_OUTPUTS)}")
+    return frozenset(names)
+
+
+def not_recorded(N: int, *shape, dtype=np.float32) -> np.ndarray:
+    """A per-frame array the caller did not ask for: N instances, 0 frames."""
+    return np.zeros((N, 0, *shape), dtype=dtype)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
@@ -321,7 +347,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                   max_speed, settle_speed, progress, launch_steps, ground=None,
                   fall_body=None, fall_height=0.0, cylinder=None, table=None,
                   hand_contact=None, boxes=None, box_contact=None,
-                  kernel="scalar") -> Trajectory:
+                  kernel="scalar", outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
     from .boxes import BoxContactLaw, box_struct, check_start_clear, instance_boxes
     from .objects import object_structs
 
@@ -350,7 +376,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                                 record_every=record_every, max_speed=max_speed,
                                 settle_speed=settle_speed, launch_steps=chunk,
                                 ground=ground, fall_body=fall_body, fall_height=fall_height,
-                                on_launch=None if bar is None else bar.update, device=device)
+                                on_launch=None if bar is None else bar.update, device=device,
+                                outputs=outputs)
         if bar is not None:
             bar.close()
         return traj
@@ -447,28 +474,25 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         (x.ramp_step.numpy() >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
     settled = (status == RUNNING) & ramp_done & (np.abs(qd_final).max(axis=1) < settle_speed)
     status[settled] = SETTLED
+    frames = {name: sim.to_numpy(getattr(r, name)) if name in outputs else
+              not_recorded(N, *getattr(r, name).shape[2:], dtype=np.dtype(precision))
+              for name in FRAME_OUTPUTS}
     return Trajectory(
         model_name=model.name, dt=dt, record_every=int(record_every),
-        t=np.arange(n_frames) * dt * record_every,
-        q=sim.to_numpy(r.q), qd=sim.to_numpy(r.qd), hand=sim.to_numpy(r.hand),
-        energy=sim.to_numpy(r.energy), contact_force=sim.to_numpy(r.contact_force),
-        object_pose=sim.to_numpy(r.object_pose),
-        object_velocity=sim.to_numpy(r.object_velocity),
-        object_force=sim.to_numpy(r.object_force), hand_force=sim.to_numpy(r.hand_force),
-        table_force=sim.to_numpy(r.table_force), box_force=sim.to_numpy(r.box_force),
-        status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
+        t=np.arange(n_frames) * dt * record_every, **frames, status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
                      settle_speed, launch_steps, ground, fall_body, fall_height,
-                     on_launch=None, device="cpu") -> Trajectory:
+                     on_launch=None, device="cpu",
+                     outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
     """_simulate_one's result computed by the lane fast path (warp_ep/simd.py)."""
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
                         max_speed=max_speed, launch_steps=launch_steps, ground=ground,
                         fall_body=fall_body, fall_height=fall_height, on_launch=on_launch,
-                        device=device)
-    N, n_frames = len(batch), out["q"].shape[1]
+                        device=device, outputs=outputs)
+    N, n_frames = len(batch), steps // record_every + 1
     model = batch.model
     status = out["status"].astype(np.int8)
     ramp_done = (out["ep_index"] == batch.n_eps - 1) & \
@@ -477,15 +501,19 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         (np.abs(out["qd_final"]).max(axis=1) < settle_speed)
     status[settled] = SETTLED
 
-    def nan(*shape):
+    def nan(name, *shape):  # what the lane path never simulates (cylinder): NaN frames
+        if name not in outputs:
+            return not_recorded(N, *shape)
         return np.full((N, n_frames, *shape), np.nan, dtype=np.float32)
 
     return Trajectory(
         model_name=model.name, dt=dt, record_every=int(record_every),
         t=np.arange(n_frames) * dt * record_every, q=out["q"], qd=out["qd"], hand=out["hand"],
-        energy=out["energy"], contact_force=out["contact_force"], object_pose=nan(7),
-        object_velocity=nan(6), object_force=nan(0), hand_force=nan(3),
-        table_force=np.full((N, n_frames), np.nan, dtype=np.float32), status=status,
+        energy=out["energy"], contact_force=out["contact_force"],
+        object_pose=nan("object_pose", 7), object_velocity=nan("object_velocity", 6),
+        object_force=nan("object_force", 0), hand_force=nan("hand_force", 3),
+        table_force=nan("table_force", 1)[..., 0], box_force=nan("box_force", 0),  # (N, F)
+        status=status,
         ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
         precision="float32", device=device, integrator="euler")
 

@@ -109,11 +109,13 @@ def lane_array(values, width: int, dtype, device: str, np_dtype=np.float32):
 def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every: int,
                   max_speed: float, ground=None, fall_body: str | None = None,
                   fall_height: float = 0.0, width: int | None = None,
-                  launch_steps=None, on_launch=None, device: str = "cpu") -> dict:
+                  launch_steps=None, on_launch=None, device: str = "cpu",
+                  outputs=("q", "qd", "hand", "energy", "contact_force")) -> dict:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
-    q, qd, hand, energy, contact_force (N, F, ...), status, ep_index, ramp_step,
-    ep_start_step. ``width`` None: the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets
-    it); ``launch_steps`` steps per launch (None: all), ``on_launch(k)`` called after each."""
+    q, qd, hand, energy, contact_force (N, F, ...; those not in ``outputs`` with 0 frames and
+    not copied off the device), status, ep_index, ramp_step, ep_start_step. ``width`` None:
+    the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets it); ``launch_steps`` steps per
+    launch (None: all), ``on_launch(k)`` called after each."""
     wp = sim.warp()
     width = default_width(device) if width is None else width
     from warp_ep.kernels import get_simd_kernels
@@ -189,15 +191,23 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     def back(array):
         return from_lanes(sim.to_numpy(array), N)
 
+    def frames_back(name, array):  # a recorded array, if the caller wants it
+        if name in outputs:
+            return back(array)
+        return np.zeros((N, 0, *array.shape[2:]), np.float32)  # (a lane is the dtype)
+
     # energy and hand of every recorded frame, on the device, from the recorder (simd_frames.py)
     energy = sim.instance_zeros((groups, n_frames), L.lane, device)
     hand = sim.instance_zeros((groups, n_frames, 3), L.lane, device)
-    for f in range(n_frames):
-        sim.launch(K.frames.frame_outputs, groups,
-                   [m, p, r.q[:, f], r.qd[:, f], r.rest[:, f], s, energy[:, f], hand[:, f]],
-                   device)
-    return {"q": back(r.q), "qd": back(r.qd), "hand": back(hand), "energy": back(energy),
-            "contact_force": back(r.contact_force), "status": back(x.status),
+    if "energy" in outputs or "hand" in outputs:
+        for f in range(n_frames):
+            sim.launch(K.frames.frame_outputs, groups,
+                       [m, p, r.q[:, f], r.qd[:, f], r.rest[:, f], s, energy[:, f], hand[:, f]],
+                       device)
+    return {"q": frames_back("q", r.q), "qd": frames_back("qd", r.qd),
+            "hand": frames_back("hand", hand), "energy": frames_back("energy", energy),
+            "contact_force": frames_back("contact_force", r.contact_force),
+            "status": back(x.status),
             "qd_final": back(x.qd), "ep_index": back(x.ep_index),
             "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step),
             "origin": back(x.origin)}

@@ -62,7 +62,8 @@ def run_humanoid_reach_task(params: dict, *, device: str = "cpu", seed: int = 0)
                             ramp_steps=ramp)
         traj = simulate(batch, duration=float(params["duration"][idx[0]]), dt=dt,
                         integrator=str(params["integrator"][idx[0]]),
-                        record_every=max(1, int(round(5e-3 / dt))), device=device)
+                        record_every=max(1, int(round(5e-3 / dt))), device=device,
+                        outputs=("hand",))  # scored and stored; q and qd stay on the device
         hand = traj.hand.astype(float)
         scores = score_reach(traj.t, hand, targets)
         scores["composite"] = reach_composite(scores)

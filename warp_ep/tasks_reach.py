@@ -145,7 +145,8 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
         traj = simulate(batch, duration=float(params["duration"][idx[0]]), dt=dt,
                         integrator=str(params["integrator"][idx[0]]),
                         record_every=max(1, int(round(5e-3 / dt))), device=device,
-                        boxes=solid if solid and any(solid) else None)
+                        boxes=solid if solid and any(solid) else None,
+                        outputs=("hand", "q", "box_force"))  # what is scored and stored
         axes = list(model.planar_axes)
         scores = score_reach(traj.t, traj.hand[:, :, axes].astype(float), world[:, axes])
         scores["composite"] = reach_composite(scores)
