@@ -31,12 +31,31 @@ _PARAMS = {
 }
 
 
+#: the plans of the last few target sets planned in this process: every shard of a K x B x
+#: target grid holds the same targets, so a sweep worker plans them for its first shard only
+#: (planning costs about 26 ms per target on one CPU core)
+_PLANS: dict = {}
+_PLANS_KEPT = 4
+
+
 def plan_distinct_targets(model, targets: np.ndarray, device: str):
     """Plan each distinct target once; returns (ep_q, reachable, residual) per instance."""
+    import hashlib
+
     from .plan import plan_reach
 
     distinct, inverse = np.unique(np.round(targets, 9), axis=0, return_inverse=True)
-    sched = plan_reach(model, distinct, device=device)
+    fingerprint = hashlib.sha1(b"".join(np.ascontiguousarray(a).tobytes() for a in (
+        model.parent, model.joint_pos, model.joint_axis, model.body_mass,
+        np.int64(model.end_effector_body), model.end_effector_point,
+        distinct))).hexdigest()
+    key = (model.name, str(device), fingerprint)
+    sched = _PLANS.get(key)
+    if sched is None:
+        sched = plan_reach(model, distinct, device=device)
+        while len(_PLANS) >= _PLANS_KEPT:
+            _PLANS.pop(next(iter(_PLANS)))  # the oldest
+        _PLANS[key] = sched
     inverse = inverse.ravel()
     return sched.ep_q[inverse, 0], sched.reachable[inverse], sched.residual[inverse]
 
