@@ -130,6 +130,8 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         q: wp.array3d(dtype=lane)  # [group, frame, dof]
         qd: wp.array3d(dtype=lane)
         rest: wp.array3d(dtype=lane)  # [group, frame, spring]: energy is formed from it later
+        record_qd: int  # 0: qd and rest are not needed (simulate(outputs=...)), not written
+        record_rest: int
         contact_force: wp.array3d(dtype=lane)  # [group, frame, sphere] normal force, N
 
     # ---- kinematics, velocities, springs, ABA --------------------------------------------------

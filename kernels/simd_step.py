@@ -212,7 +212,8 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     def record_frame(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact,
                      r: LaneRecorder, g: int, frame: int, running: ilane, n_running: int):
         """q (the slide with the floating origin added), qd, rest lengths and contact forces of
-        the running lanes (the stopped lanes' frames stay NaN)."""
+        the running lanes (the stopped lanes' frames stay NaN); qd and the rest lengths only
+        where the recorder asks for them."""
         nan = lane(wp.nan)
         if c.enabled != 0:
             for k in range(m.n_contacts):
@@ -222,17 +223,20 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                 r.contact_force[g, frame, k] = force
         for j in range(m.n_dof):
             q = with_origin(p, x, g, j)
-            qd = x.qd[g, j]
             if n_running < W:
                 q = keep_stopped(q, nan, running)
-                qd = keep_stopped(qd, nan, running)
             r.q[g, frame, j] = q
-            r.qd[g, frame, j] = qd
-        for k in range(m.n_springs):
-            rest = x.rest[g, k]
-            if n_running < W:
-                rest = keep_stopped(rest, nan, running)
-            r.rest[g, frame, k] = rest
+            if r.record_qd != 0:
+                qd = x.qd[g, j]
+                if n_running < W:
+                    qd = keep_stopped(qd, nan, running)
+                r.qd[g, frame, j] = qd
+        if r.record_rest != 0:
+            for k in range(m.n_springs):
+                rest = x.rest[g, k]
+                if n_running < W:
+                    rest = keep_stopped(rest, nan, running)
+                r.rest[g, frame, k] = rest
 
     @wp.func
     def running_lanes(x: LaneState, g: int):

@@ -138,6 +138,8 @@ def test_outputs_brings_back_only_the_named_frames(kernel, workers):
     assert np.array_equal(energy_and_q.energy, full.energy, equal_nan=True)
     assert np.array_equal(energy_and_q.q, full.q, equal_nan=True)
     assert energy_and_q.hand.shape == (19, 0, 3) and energy_and_q.qd.shape == (19, 0, 3)
+    qd_only = simulate(batch, outputs="qd", **run)  # qd without the energy: no rest lengths
+    assert np.array_equal(qd_only.qd, full.qd, equal_nan=True)
 
 
 def test_unknown_model_name():

@@ -170,10 +170,15 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     r = S_.LaneRecorder()
     r.every, r.n_frames = int(record_every), int(n_frames)
 
-    def nan_frames(k):  # filled on the device: no host arrays of the recorder's size
-        return sim.instance_zeros((groups, n_frames, k), L.lane, device, fill=float("nan"))
+    def nan_frames(k, needed=True):  # filled on the device: no host arrays of that size
+        frames = n_frames if needed else 1  # (1: a placeholder the kernels never write)
+        return sim.instance_zeros((groups, frames, k), L.lane, device, fill=float("nan"))
 
-    r.q, r.qd, r.rest = nan_frames(n), nan_frames(n), nan_frames(S)
+    # q feeds the hand and energy of every frame; qd and the rest lengths only the energy
+    r.record_qd = int("qd" in outputs or "energy" in outputs)
+    r.record_rest = int("energy" in outputs)
+    r.q = nan_frames(n)
+    r.qd, r.rest = nan_frames(n, r.record_qd), nan_frames(S, r.record_rest)
     r.contact_force = nan_frames(model.n_contacts)
 
     s = _lane_scratch(K, groups, n, device)
@@ -201,9 +206,10 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     hand = sim.instance_zeros((groups, n_frames, 3), L.lane, device)
     if "energy" in outputs or "hand" in outputs:
         for f in range(n_frames):
+            f_qd, f_rest = f * r.record_qd, f * r.record_rest  # (placeholders: NaN energy)
             sim.launch(K.frames.frame_outputs, groups,
-                       [m, p, r.q[:, f], r.qd[:, f], r.rest[:, f], s, energy[:, f], hand[:, f]],
-                       device)
+                       [m, p, r.q[:, f], r.qd[:, f_qd], r.rest[:, f_rest], s, energy[:, f],
+                        hand[:, f]], device)
     return {"q": frames_back("q", r.q), "qd": frames_back("qd", r.qd),
             "hand": frames_back("hand", hand), "energy": frames_back("energy", energy),
             "contact_force": frames_back("contact_force", r.contact_force),
