@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
-# Next GPU session (after .gpu/install.sh): what session 4 left unmeasured, one mode per call.
-#   bash tests/gpu/session6.sh tests | long | bench | bench-walk | sweep | sweep-scalar
-# tests: every CUDA test (the lane-kernel parity tests were loosened after their first run);
-# long: the lane kernel's own rate (131072 x 4000 steps) with the fused tree pass, then the same
-#   from .gpu/old (a git archive of the commit before it, carried; its COMMIT file names it);
+# The next GPU session (after .gpu/install.sh): what session 5 left unmeasured, one mode per call.
+#   bash tests/gpu/session6.sh tests | sweep | sweep16 | sweep-scalar | bench | bench-walk | long
+# tests: every CUDA test (the walker lane parity test and the layout test were rewritten after
+#   session 5's run; kernel="auto" on CUDA now takes the lane kernel);
+# sweep / sweep16: the 10^6-reach sweep with 8 / 16 workers after the host-side changes
+#   (outputs=("hand",), the recorder writing no qd or rest lengths, the per-process plan cache);
+#   session 5 measured 63.2 s with 8 workers, and 16 x 65536 ran out of GPU memory before the
+#   recorder change; sweep-scalar: the same on the scalar kernel;
 # bench (humanoid) / bench-walk (humanoid-walk): warp-ep bench, both kernels, 300 and 1000
-#   steps, batches 32768 and 65536, with kernel_seconds, against MuJoCo Warp (one call each:
-#   MuJoCo Warp's compile and runs take minutes);
-# sweep: the 10^6-reach sweep on the lane kernel with the device-side frame outputs
-#   (WARP_EP_CUDA_AUTO=simd); sweep-scalar: the same on the scalar kernel, for the ratio.
-# If the lane sweep is faster, set warp_ep.simd.AUTO_ON_CUDA = True and say so in
-# docs/performance.md. Writes $OUT/*.txt / *.jsonl.
+#   steps, batches 32768 and 65536, with kernel_seconds, against MuJoCo Warp (one call each);
+# long: the lane kernel's own rate, 131072 x 4000 steps (session 5: 103.2 M/s humanoid).
+# Writes $OUT/*.txt / *.jsonl.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/null 2>&1 || true
@@ -21,11 +21,6 @@ tests)
 long)
     python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
         --batch 131072 --steps 4000 --repeats 1 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
-    ln -sfn ../kernels .gpu/old/warp_ep/kernels
-    echo "old: $(cat .gpu/old/COMMIT)" | tee -a $OUT/long.jsonl
-    (cd .gpu/old && PYTHONPATH=/tmp/site:$PWD python3 tests/gpu/bench_lanes.py --model humanoid \
-        --model humanoid-walk --width 1 --batch 131072 --steps 4000 --repeats 1 \
-        2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl)
     tail -5 $OUT/long_err.txt ;;
 bench|bench-walk)
     model=humanoid; [ "$1" = bench-walk ] && model=humanoid-walk
@@ -40,6 +35,8 @@ bench|bench-walk)
     tail -5 $OUT/bench_err.txt ;;
 sweep)
     WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
+sweep16)
+    WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 16 ;;
 sweep-scalar)
     WARP_EP_CUDA_AUTO=scalar bash tests/gpu/sweep_1m.sh 8 ;;
 esac
