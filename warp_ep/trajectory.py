@@ -25,6 +25,8 @@ key                    shape         meaning (SI units)
                                      N (NaN: no such box for that instance; B = 0: no boxes)
 ``dt``, ``record_every`` scalars     time step (s) and frames' step stride
 =====================  ============  ==========================================================
+
+A per-frame array with 0 frames, (N, 0, ...), was not asked for (``simulate(outputs=...)``).
 """
 
 from __future__ import annotations
