@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The next GPU session (after .gpu/install.sh): what session 5 left unmeasured, one mode per call.
-#   bash tests/gpu/session6.sh tests | sweep | sweep16 | sweep-scalar | bench | bench-walk | long
+#   bash tests/gpu/session6.sh tests | sweep | sweep16 | sweep-scalar | bench | bench-walk | long |
+#                              profile
 # tests: every CUDA test (the walker lane parity test and the layout test were rewritten after
 #   session 5's run; kernel="auto" on CUDA now takes the lane kernel);
 # sweep / sweep16: the 10^6-reach sweep with 8 / 16 workers after the host-side changes
@@ -10,6 +11,8 @@
 # bench (humanoid) / bench-walk (humanoid-walk): warp-ep bench, both kernels, 300 and 1000
 #   steps, batches 32768 and 65536, with kernel_seconds, against MuJoCo Warp (one call each);
 # long: the lane kernel's own rate, 131072 x 4000 steps (session 5: 103.2 M/s humanoid).
+# profile: where the whole simulate call's other 0.25 s goes at 65536 x 1000 (80.0 M/s whole
+#   call against 114.7 M/s of time-stepping launches, session 5): cProfile of warp-ep bench.
 # Writes $OUT/*.txt / *.jsonl.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
@@ -33,6 +36,9 @@ bench|bench-walk)
             2>>$OUT/bench_err.txt | tee -a $OUT/bench.jsonl
     done
     tail -5 $OUT/bench_err.txt ;;
+profile)
+    python3 -m cProfile -s tottime -m warp_ep.cli bench --model humanoid --batch 65536 \
+        --steps 1000 --device cuda --kernel simd --repeats 3 2>&1 | head -60 | tee $OUT/profile.txt ;;
 sweep)
     WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
 sweep16)
