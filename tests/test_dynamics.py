@@ -68,3 +68,27 @@ def test_child_flags_drive_the_fused_pass():
     assert first_child.tolist() == [0, 0, 0, 1, 1, 1, 0]
     with pytest.raises(ValueError):
         child_flags([-1, 2, 0])
+
+
+@pytest.mark.parametrize("name", ["arm3", "humanoid", "humanoid-walk"])
+def test_generalized_gravity_is_minus_the_potential_energy_gradient(name):
+    """statics.gravity_forces (one leaf-to-root pass, behind the "hold" rest lengths) against
+    G = -dPE/dq by central differences of models.kinematics.potential_energy (float64)."""
+    from warp_ep import simulator as sim
+    from warp_ep.models.kinematics import potential_energy
+
+    model = get_model(name)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(model.joint_lower, model.joint_upper, size=(5, model.n_dof))
+    gravity = sim.postures_kernel_call(model, "generalized_gravity", q, device="cpu",
+                                       precision="float64",
+                                       out_shape=lambda rows: (rows, model.n_dof))
+    h = 1e-6
+    numeric = np.empty_like(q)
+    for j in range(model.n_dof):
+        step = np.zeros(model.n_dof)
+        step[j] = h
+        above, below = potential_energy(model, q + step), potential_energy(model, q - step)
+        numeric[:, j] = -(above - below) / (2 * h)
+    assert np.abs(numeric).max() > 10.0  # a loaded posture, not a trivial comparison
+    np.testing.assert_allclose(gravity, numeric, atol=1e-6 * np.abs(numeric).max())

@@ -202,9 +202,12 @@ def child_flags(parent) -> tuple[np.ndarray, np.ndarray]:
     return has_children, first_child
 
 
-def make_scratch(precision: str, rows: int, n_dof: int, device: str):
+def make_scratch(precision: str, rows: int, n_dof: int, device: str,
+                 kinematics_only: bool = False):
     """Per-(instance, body) working memory of the dynamics for ``rows`` instances, in the
-    device's layout."""
+    device's layout. ``kinematics_only``: the poses and motion subspaces alone (what the
+    statics kernels use, with the per-body forces of their gravity pass); the other arrays
+    of the dynamics are left empty, which no such kernel reads."""
     K = kernels(precision)
     T = K.types
     s = K.structs.Scratch()
@@ -212,6 +215,10 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
     s.rot = instance_zeros(shape, T.mat33, device)
     s.pos = instance_zeros(shape, T.vec3, device)
     s.motion = instance_zeros(shape, T.vec6, device)
+    s.f_ext = instance_zeros(shape, T.vec6, device)
+    s.tau = instance_zeros(shape, T.scalar, device)
+    if kinematics_only:  # (a 6x6 articulated inertia per body would be half of the memory)
+        shape = (0, 0)
     s.vel = instance_zeros(shape, T.vec6, device)
     s.bias_acc = instance_zeros(shape, T.vec6, device)
     s.art_inertia = instance_zeros(shape, T.mat66, device)
@@ -220,8 +227,6 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str):
     s.d_inv = instance_zeros(shape, T.scalar, device)
     s.u_scalar = instance_zeros(shape, T.scalar, device)
     s.acc = instance_zeros(shape, T.vec6, device)
-    s.f_ext = instance_zeros(shape, T.vec6, device)
-    s.tau = instance_zeros(shape, T.scalar, device)
     return s
 
 
@@ -278,7 +283,7 @@ def postures_kernel_call(model: Model, kernel_name: str, q: np.ndarray, *, devic
     q = np.asarray(q, dtype=numpy_dtype(precision)).reshape(-1, model.n_dof)
     rows = q.shape[0]
     m = upload_model(model, device, precision)
-    s = make_scratch(precision, rows, model.n_dof, device)
+    s = make_scratch(precision, rows, model.n_dof, device, kinematics_only=True)
     q_dev = instance_array(q, K.types.scalar, device)
     out = instance_zeros(out_shape(rows), out_dtype or K.types.scalar, device)
     launch(getattr(K.statics, kernel_name), rows, [m, q_dev, *extra, s, out], device)
