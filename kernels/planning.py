@@ -153,8 +153,9 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                 # gradient of L at q: dPE/dq = -Q_gravity, constraint part J^T (lam + rho res)
                 x = hand_and_jacobian(m, i, q, s, w)
                 weight = lam + rho * (x - target[i])
+                statics.gravity_forces(m, i, s)  # generalised gravity of every joint, in s.tau
                 for j in range(n):
-                    g = -statics.gravity_force(m, i, j, s)
+                    g = -s.tau[i, j]
                     for c in range(3):
                         g = g + w.jac[i, c, j] * weight[c]
                     at_lower = q[i, j] <= m.joint_lower[j] and g > scalar(0.0)

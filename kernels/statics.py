@@ -102,4 +102,4 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
 
     return SimpleNamespace(spring_lengths=spring_lengths, hold_rest_lengths=hold_rest_lengths,
                            end_effector=end_effector, generalized_gravity=generalized_gravity,
-                           gravity_force=gravity_force)
+                           gravity_force=gravity_force, gravity_forces=gravity_forces)
