@@ -31,7 +31,9 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
         grad: wp.array2d(dtype=scalar)
         step: wp.array2d(dtype=scalar)
         jac: wp.array3d(dtype=scalar)  # [instance, xyz, dof] end-effector Jacobian
-        hess: wp.array3d(dtype=scalar)  # [instance, dof, dof] damped Gauss-Newton matrix
+        hess: wp.array3d(dtype=scalar)  # [instance, a, b] damped Gauss-Newton matrix of the
+        #                                 active joints (its Cholesky factor after the solve)
+        active: wp.array2d(dtype=wp.int32)  # [instance, a] the joints with a gradient, in order
 
     @wp.func
     def hand_and_jacobian(m: ModelArrays, i: int, q: wp.array2d(dtype=scalar), s: Scratch,
@@ -106,9 +108,9 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
         return potential(m, i, s) + wp.dot(lam, res) + scalar(0.5) * rho * wp.dot(res, res)
 
     @wp.func
-    def solve_damped(m: ModelArrays, i: int, w: PlanWork):
-        """Solve hess dq = -grad in place by Cholesky (hess is symmetric positive definite)."""
-        n = m.n_dof
+    def solve_damped(i: int, n: int, w: PlanWork):
+        """Solve hess dq = -grad over the n active joints in place by Cholesky (hess is
+        symmetric positive definite); the step goes to w.step of the active joints."""
         for c in range(n):
             d = w.hess[i, c, c]
             for k in range(c):
@@ -120,17 +122,19 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                 for k in range(c):
                     v = v - w.hess[i, r, k] * w.hess[i, c, k]
                 w.hess[i, r, c] = v / d
-        for r in range(n):  # forward: L y = -grad
-            v = -w.grad[i, r]
+        for r in range(n):  # forward: L y = -grad (y, then dq, in w.q_trial's first n slots)
+            v = -w.grad[i, w.active[i, r]]
             for k in range(r):
-                v = v - w.hess[i, r, k] * w.step[i, k]
-            w.step[i, r] = v / w.hess[i, r, r]
+                v = v - w.hess[i, r, k] * w.q_trial[i, k]
+            w.q_trial[i, r] = v / w.hess[i, r, r]
         for rr in range(n):  # backward: L^T dq = y
             r = n - 1 - rr
-            v = w.step[i, r]
+            v = w.q_trial[i, r]
             for k in range(r + 1, n):
-                v = v - w.hess[i, k, r] * w.step[i, k]
-            w.step[i, r] = v / w.hess[i, r, r]
+                v = v - w.hess[i, k, r] * w.q_trial[i, k]
+            w.q_trial[i, r] = v / w.hess[i, r, r]
+        for a in range(n):
+            w.step[i, w.active[i, a]] = w.q_trial[i, a]
 
     @T.kernel("planning")
     def energy_min(m: ModelArrays, target: wp.array(dtype=vec3),
@@ -165,17 +169,28 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                     if planned[j] == 0:
                         g = scalar(0.0)  # not planned (off the hand's chain, or a finger)
                     w.grad[i, j] = g
-                for r in range(n):
-                    for c in range(n):
+                # Only the joints with a gradient move: the others' rows of the damped matrix
+                # are mu on the diagonal and zero elsewhere, so their step is 0 and the solve
+                # runs over the active joints alone (the same numbers, a ~7x7 instead of a
+                # 33x33 factorisation for a humanoid arm)
+                n_active = int(0)
+                for j in range(n):
+                    w.step[i, j] = scalar(0.0)
+                    if w.grad[i, j] != scalar(0.0):
+                        w.active[i, n_active] = j
+                        n_active = n_active + 1
+                for a in range(n_active):
+                    r = w.active[i, a]
+                    for b in range(n_active):
+                        c = w.active[i, b]
                         h = scalar(0.0)
-                        if w.grad[i, r] != scalar(0.0) and w.grad[i, c] != scalar(0.0):
-                            for d in range(3):
-                                h = h + w.jac[i, d, r] * w.jac[i, d, c]
-                            h = rho * h
-                        if r == c:
+                        for d in range(3):
+                            h = h + w.jac[i, d, r] * w.jac[i, d, c]
+                        h = rho * h
+                        if a == b:
                             h = h + mu
-                        w.hess[i, r, c] = h
-                solve_damped(m, i, w)
+                        w.hess[i, a, b] = h
+                solve_damped(i, n_active, w)
                 for j in range(n):
                     w.q_trial[i, j] = clamp_to_limits(m, q[i, j] + w.step[i, j], j)
                 trial = lagrangian(m, i, w.q_trial, target[i], lam, rho, s, w)

@@ -93,6 +93,7 @@ def _plan_buffers(model: Model, N: int, iters: int, q: np.ndarray, targets: np.n
     w.step = sim.instance_zeros((N, n), T.scalar, device)
     w.jac = sim.instance_zeros((N, 3, n), T.scalar, device)
     w.hess = sim.instance_zeros((N, n, n), T.scalar, device)
+    w.active = sim.instance_zeros((N, n), wp.int32, device)
     return dict(
         m=sim.upload_model(model, device, precision),
         s=sim.make_scratch(precision, N, n, device), w=w,
