@@ -171,8 +171,8 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                     w.grad[i, j] = g
                 # Only the joints with a gradient move: the others' rows of the damped matrix
                 # are mu on the diagonal and zero elsewhere, so their step is 0 and the solve
-                # runs over the active joints alone (the same numbers, a ~7x7 instead of a
-                # 33x33 factorisation for a humanoid arm)
+                # runs over the active joints alone (the same numbers, at most 6x6 instead of
+                # 33x33 for the humanoid reaching with its right arm)
                 n_active = int(0)
                 for j in range(n):
                     w.step[i, j] = scalar(0.0)
