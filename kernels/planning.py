@@ -157,9 +157,14 @@ def make_planning(T: SimpleNamespace, sp, st, kin, statics):
                 # gradient of L at q: dPE/dq = -Q_gravity, constraint part J^T (lam + rho res)
                 x = hand_and_jacobian(m, i, q, s, w)
                 weight = lam + rho * (x - target[i])
-                statics.gravity_forces(m, i, s)  # generalised gravity of every joint, in s.tau
                 for j in range(n):
-                    g = -s.tau[i, j]
+                    g = scalar(0.0)
+                    if planned[j] != 0:  # (the others' gradient is dropped below anyway)
+                        # gravity joint by joint, summed in this order on purpose: the one-pass
+                        # statics.gravity_forces rounds differently, and that was enough to
+                        # send a via-point plan to another minimum (the humanoid's hand over
+                        # a table, tests/test_box_contacts.py: wrist at its other limit)
+                        g = -statics.gravity_force(m, i, j, s)
                     for c in range(3):
                         g = g + w.jac[i, c, j] * weight[c]
                     at_lower = q[i, j] <= m.joint_lower[j] and g > scalar(0.0)
