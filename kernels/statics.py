@@ -31,24 +31,6 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
         return total
 
     @wp.func
-    def gravity_forces(m: ModelArrays, i: int, s: Scratch):
-        """Generalised gravity force of every joint into s.tau (needs forward kinematics), in
-        one pass instead of gravity_force's per-joint sum over the subtree: each body's weight
-        as a spatial force about the world origin, F_b = (c_b x m_b g, m_b g), summed over its
-        subtree from the leaves up (parents precede children, so b > parent[b]) in s.f_ext;
-        then G_j = S_j . F_j, the power of the subtree's weights per unit rate of joint j."""
-        for b in range(m.n_dof):
-            weight = m.body_mass[b] * m.gravity
-            s.f_ext[i, b] = sp.join(wp.cross(kin.world_com(m, i, b, s), weight), weight)
-        for step in range(m.n_dof):
-            b = m.n_dof - 1 - step
-            p = m.parent[b]
-            if p >= 0:
-                s.f_ext[i, p] = s.f_ext[i, p] + s.f_ext[i, b]
-        for j in range(m.n_dof):
-            s.tau[i, j] = wp.dot(s.motion[i, j], s.f_ext[i, j])
-
-    @wp.func
     def spring_length_derivative(m: ModelArrays, i: int, k: int, s: Scratch):
         """dl_k / dq_j for spring k across joint j (its body_a side does not move with q_j)."""
         a, b = springs.spring_geometry(m, i, k, s)
@@ -70,14 +52,13 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
         """Rest lengths (or rest angles) that make posture q an equilibrium under gravity."""
         i = wp.tid()
         kin.forward_kinematics(m, i, q, s)
-        gravity_forces(m, i, s)
         for k in range(m.n_springs):
             j = m.spring_dof[k]
             share = scalar(0.0)
             for k2 in range(m.n_springs):
                 if m.spring_dof[k2] == j:
                     share = share + scalar(1.0)
-            load = s.tau[i, j] / share
+            load = gravity_force(m, i, j, s) / share
             if spring_mode == 0:
                 out[i, k] = springs.spring_length(m, i, k, s) \
                     - load / (stiffness[i, k] * spring_length_derivative(m, i, k, s))
@@ -96,10 +77,9 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
                             out: wp.array2d(dtype=scalar)):
         i = wp.tid()
         kin.forward_kinematics(m, i, q, s)
-        gravity_forces(m, i, s)
         for j in range(m.n_dof):
-            out[i, j] = s.tau[i, j]
+            out[i, j] = gravity_force(m, i, j, s)
 
     return SimpleNamespace(spring_lengths=spring_lengths, hold_rest_lengths=hold_rest_lengths,
                            end_effector=end_effector, generalized_gravity=generalized_gravity,
-                           gravity_force=gravity_force, gravity_forces=gravity_forces)
+                           gravity_force=gravity_force)

@@ -72,7 +72,7 @@ def test_child_flags_drive_the_fused_pass():
 
 @pytest.mark.parametrize("name", ["arm3", "humanoid", "humanoid-walk"])
 def test_generalized_gravity_is_minus_the_potential_energy_gradient(name):
-    """statics.gravity_forces (one leaf-to-root pass, behind the "hold" rest lengths) against
+    """statics.gravity_force (behind the "hold" rest lengths and the planner's gradient) against
     G = -dPE/dq by central differences of models.kinematics.potential_energy (float64)."""
     from warp_ep import simulator as sim
     from warp_ep.models.kinematics import potential_energy

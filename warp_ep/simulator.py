@@ -206,8 +206,7 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str,
                  kinematics_only: bool = False):
     """Per-(instance, body) working memory of the dynamics for ``rows`` instances, in the
     device's layout. ``kinematics_only``: the poses and motion subspaces alone (what the
-    statics kernels use, with the per-body forces of their gravity pass); the other arrays
-    of the dynamics are left empty, which no such kernel reads."""
+    statics kernels use); the dynamics' arrays are left empty, which no such kernel reads."""
     K = kernels(precision)
     T = K.types
     s = K.structs.Scratch()
@@ -215,8 +214,6 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str,
     s.rot = instance_zeros(shape, T.mat33, device)
     s.pos = instance_zeros(shape, T.vec3, device)
     s.motion = instance_zeros(shape, T.vec6, device)
-    s.f_ext = instance_zeros(shape, T.vec6, device)
-    s.tau = instance_zeros(shape, T.scalar, device)
     if kinematics_only:  # (a 6x6 articulated inertia per body would be half of the memory)
         shape = (0, 0)
     s.vel = instance_zeros(shape, T.vec6, device)
@@ -227,6 +224,8 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str,
     s.d_inv = instance_zeros(shape, T.scalar, device)
     s.u_scalar = instance_zeros(shape, T.scalar, device)
     s.acc = instance_zeros(shape, T.vec6, device)
+    s.f_ext = instance_zeros(shape, T.vec6, device)
+    s.tau = instance_zeros(shape, T.scalar, device)
     return s
 
 
