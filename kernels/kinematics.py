@@ -61,7 +61,7 @@ def make_kinematics(T: SimpleNamespace, sp: SimpleNamespace, st: SimpleNamespace
         """True if joint ``j`` lies on the path from the root to body ``b``."""
         k = int(b)
         found = bool(False)
-        while k >= 0:
+        while k >= j:  # parents precede children: above k < j, j cannot be found
             if k == j:
                 found = True
                 k = -1

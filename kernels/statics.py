@@ -23,7 +23,7 @@ def make_statics(T: SimpleNamespace, sp, st, kin, springs):
     def gravity_force(m: ModelArrays, i: int, j: int, s: Scratch):
         """Generalised gravity force on joint j (needs forward kinematics)."""
         total = scalar(0.0)
-        for b in range(m.n_dof):
+        for b in range(j, m.n_dof):  # (j's subtree: bodies after j, parents precede children)
             if kin.is_ancestor_or_self(m, j, b):
                 com = kin.world_com(m, i, b, s)
                 total = total + m.body_mass[b] * wp.dot(
