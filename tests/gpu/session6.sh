@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The next GPU session (after .gpu/install.sh): what session 5 left unmeasured, one mode per call.
-#   bash tests/gpu/session6.sh tests | sweep | sweep16 | sweep-scalar | bench | bench-walk | long |
-#                              profile
+#   bash tests/gpu/session6.sh first | tests | sweep | sweep16 | sweep-scalar | bench |
+#                              bench-walk | long | profile
 # tests: every CUDA test (the walker lane parity test and the layout test were rewritten after
 #   session 5's run; kernel="auto" on CUDA now takes the lane kernel);
 # sweep / sweep16: the 10^6-reach sweep with 8 / 16 workers after the host-side changes
@@ -13,12 +13,21 @@
 # long: the lane kernel's own rate, 131072 x 4000 steps (session 5: 103.2 M/s humanoid).
 # profile: where the whole simulate call's other 0.25 s goes at 65536 x 1000 (80.0 M/s whole
 #   call against 114.7 M/s of time-stepping launches, session 5): cProfile of warp-ep bench.
+# first: tests, sweep and profile in one call (timeouts keep it under the 600 s a call may run;
+#   what finished is in $OUT either way).
 # Writes $OUT/*.txt / *.jsonl.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/null 2>&1 || true
 nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $OUT/gpu.txt
 case "${1:-tests}" in
+first)
+    timeout 300 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
+        > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
+    WARP_EP_CUDA_AUTO=simd timeout 170 bash tests/gpu/sweep_1m.sh 8
+    timeout 90 python3 -m cProfile -s tottime -m warp_ep.cli bench --model humanoid \
+        --batch 65536 --steps 1000 --device cuda --kernel simd --repeats 3 2>&1 | head -60 \
+        > $OUT/profile.txt ;;
 tests)
     python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 | tee $OUT/cuda_tests.txt ;;
 long)
