@@ -213,3 +213,21 @@ def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     for device_gap in (gap(gpu, cpu), gap(gpu, scalar)):
         assert np.median(device_gap) < 2 * np.median(rounding)
         assert np.quantile(device_gap, 0.9) < 2 * np.quantile(rounding, 0.9)
+
+
+def test_cuda_outputs_bring_back_only_the_named_frames():
+    """simulate(outputs=...) on CUDA (lane kernel: the recorder skips qd and the rest lengths;
+    scalar kernel: the copies are skipped): the named arrays as in the full run."""
+    from warp_ep.batch import simulate
+    from warp_ep.bench import bench_batch
+    from warp_ep.models import get_model
+
+    batch = bench_batch(get_model("humanoid"), 300, seed=6)
+    for kernel in ("simd", "scalar"):
+        run = dict(duration=0.3, record_every=30, device="cuda", kernel=kernel)
+        full = simulate(batch, **run)
+        hand = simulate(batch, outputs=("hand",), **run)
+        assert np.array_equal(hand.hand, full.hand, equal_nan=True), kernel
+        assert hand.q.shape == (300, 0, 33) and hand.energy.shape == (300, 0)
+        energy = simulate(batch, outputs=("energy",), **run)
+        assert np.array_equal(energy.energy, full.energy, equal_nan=True), kernel
