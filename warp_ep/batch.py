@@ -23,7 +23,7 @@ from .errors import InputError
 from .gait_rule import GaitRule, gait_struct
 from .models import Model
 from .simd import choose_kernel, simulate_simd
-from .trajectory import Trajectory
+from .trajectory import Trajectory, not_recorded
 
 RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
 #: the Trajectory arrays with one entry per recorded frame; ``simulate(outputs=...)`` names
@@ -298,11 +298,6 @@ def check_outputs(outputs) -> frozenset:
         if name not in FRAME_OUTPUTS:
             raise InputError("outputs", name, f"must be among {list(FRAME_OUTPUTS)}")
     return frozenset(names)
-
-
-def not_recorded(N: int, *shape, dtype=np.float32) -> np.ndarray:
-    """A per-frame array the caller did not ask for: N instances, 0 frames."""
-    return np.zeros((N, 0, *shape), dtype=dtype)
 
 
 def _check_run_options(duration, dt, integrator, record_every, device, precision, workers,

@@ -22,6 +22,7 @@ from . import simulator as sim
 from .boxes import instance_boxes
 from .errors import InputError
 from .gait_rule import TARGETS
+from .trajectory import not_recorded
 
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
@@ -199,7 +200,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     def frames_back(name, array):  # a recorded array, if the caller wants it
         if name in outputs:
             return back(array)
-        return np.zeros((N, 0, *array.shape[2:]), np.float32)  # (a lane is the dtype)
+        return not_recorded(N, *array.shape[2:])  # (a lane is the dtype)
 
     # energy and hand of every recorded frame, on the device, from the recorder (simd_frames.py)
     energy = sim.instance_zeros((groups, n_frames), L.lane, device)

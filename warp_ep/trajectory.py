@@ -44,6 +44,11 @@ OPTIONAL = ("object_pose", "object_velocity", "object_force", "hand_force",
             "table_force", "box_force")  # absent from older files
 
 
+def not_recorded(N: int, *shape, dtype=np.float32) -> np.ndarray:
+    """A per-frame array the caller did not ask for: N instances, 0 frames."""
+    return np.zeros((N, 0, *shape), dtype=dtype)
+
+
 @dataclass
 class Trajectory:
     model_name: str
