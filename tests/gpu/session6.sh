@@ -13,6 +13,8 @@
 # long: the lane kernel's own rate, 131072 x 4000 steps (session 5: 103.2 M/s humanoid).
 # profile: where the whole simulate call's other 0.25 s goes at 65536 x 1000 (80.0 M/s whole
 #   call against 114.7 M/s of time-stepping launches, session 5): cProfile of warp-ep bench.
+# ncu: Nsight Compute's DRAM, L2 and L1 bytes of one lane-kernel launch (65536 x 200 steps), to
+#   set the cost model's counted bytes against what DRAM really moves (skipped without ncu);
 # first: tests, sweep and profile in one call (timeouts keep it under the 600 s a call may run;
 #   what finished is in $OUT either way).
 # Writes $OUT/*.txt / *.jsonl.
@@ -48,6 +50,13 @@ bench|bench-walk)
 profile)
     python3 -m cProfile -s tottime -m warp_ep.cli bench --model humanoid --batch 65536 \
         --steps 1000 --device cuda --kernel simd --repeats 3 2>&1 | head -60 | tee $OUT/profile.txt ;;
+ncu)
+    ncu_bin=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+    echo "ncu: ${ncu_bin:-none}" | tee $OUT/ncu.txt
+    [ -n "$ncu_bin" ] && timeout 240 $ncu_bin --target-processes all -k regex:simulate -c 8 \
+        --metrics dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,l1tex__t_bytes.sum,gpu__time_duration.sum,sm__warps_active.avg.pct_of_peak_sustained_active,dram__throughput.avg.pct_of_peak_sustained_elapsed,launch__registers_per_thread \
+        python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 65536 --steps 200 \
+        --repeats 1 2>&1 | tail -60 | tee -a $OUT/ncu.txt ;;
 sweep)
     WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
 sweep16)
