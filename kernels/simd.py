@@ -104,6 +104,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         recentre_span: f32  # m, the origin moves by this much at a time
         recentre_axis: L.vec3  # the slide's world axis
         gait: LaneGait  # state-dependent walking EPs (simd_gait.py; enabled = 0: none)
+        chain_child: wp.array(dtype=wp.int32)  # [body] 1: body b + 1 is b's only child
 
     @wp.struct
     class LaneState:
@@ -136,19 +137,14 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     # ---- kinematics, velocities, springs, ABA --------------------------------------------------
     @wp.func
-    def body_frame(m: ModelArrays, p: LaneParams, g: int, b: int, q: wp.array2d(dtype=lane),
-                   s: LaneScratch):
+    def body_frame(m: ModelArrays, p: LaneParams, g: int, b: int, parent_rot: lane33,
+                   parent_pos: lane3, q: wp.array2d(dtype=lane), s: LaneScratch):
         """kinematics.forward_kinematics for body b: its world rotation R_b, origin x_b and
-        motion subspace S_b = (s_top, s_bottom) from its parent's (read from s) and q_b, stored
-        in s; returned with the parent's rotation and origin (the world's for a root)."""
-        parent = m.parent[b]
+        motion subspace S_b = (s_top, s_bottom) from its parent's rotation and origin (ignored
+        for a root) and q_b, stored in s and returned."""
         frame_rot = L.broadcast33(m.joint_rot[b])
         frame_pos = L.broadcast3(m.joint_pos[b])
-        parent_rot = frame_rot
-        parent_pos = lane3()
-        if parent >= 0:
-            parent_rot = L.load33(s.rot, g, parent)
-            parent_pos = L.load3(s.pos, g, parent)
+        if m.parent[b] >= 0:
             frame_pos = parent_pos + L.rotate_const(parent_rot, m.joint_pos[b])
             if p.joint_rot_identity[b] != 0:
                 frame_rot = parent_rot
@@ -170,7 +166,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         L.store3(s.pos, g, b, pos)
         L.store3(s.s_top, g, b, s_top)
         L.store3(s.s_bottom, g, b, s_bottom)
-        return rot, pos, s_top, s_bottom, parent_rot, parent_pos
+        return rot, pos, s_top, s_bottom
 
     @wp.func
     def body_velocity(g: int, b: int, parent_w: lane3, parent_v: lane3, s_top: lane3,
@@ -261,11 +257,34 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         order: a body's rotation, origin, motion subspace and velocity stay in registers for
         its velocity and its spring, and its force sums start there, so that the spring reloads
         nothing but its parent's forces (on a GPU the lane kernel is DRAM-bound:
-        docs/performance.md). The other springs follow in apply_springs."""
+        docs/performance.md). A body whose parent is the body just done (b - 1: the links of a
+        chain) takes the parent's pose, velocity and forces from registers, not from s. The
+        other springs follow in apply_springs."""
+        prev_rot = lane33()
+        prev_pos = lane3()
+        prev_w = lane3()
+        prev_v = lane3()
+        prev_f_n = lane3()
+        prev_f_f = lane3()
         for b in range(m.n_dof):
             parent = m.parent[b]
-            rot, pos, s_top, s_bottom, parent_rot, parent_pos = body_frame(m, p, g, b, q, s)
-            parent_w, parent_v = parent_velocity(m, g, b, s)
+            parent_rot = prev_rot
+            parent_pos = prev_pos
+            parent_w = prev_w
+            parent_v = prev_v
+            parent_f_n = prev_f_n
+            parent_f_f = prev_f_f
+            if parent < 0:
+                parent_w = lane3()
+                parent_v = lane3()
+            elif parent != b - 1:
+                parent_rot = L.load33(s.rot, g, parent)
+                parent_pos = L.load3(s.pos, g, parent)
+                parent_w = L.load3(s.vel_w, g, parent)
+                parent_v = L.load3(s.vel_v, g, parent)
+                parent_f_n = L.load3(s.f_n, g, parent)
+                parent_f_f = L.load3(s.f_f, g, parent)
+            rot, pos, s_top, s_bottom = body_frame(m, p, g, b, parent_rot, parent_pos, q, s)
             w, v = body_velocity(g, b, parent_w, parent_v, s_top, s_bottom, qd, s)
             f_n = lane3()
             f_f = lane3()
@@ -282,11 +301,17 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                 f_n = f_n + L.cross3(point_b, force_on_b)
                 f_f = f_f + force_on_b
                 if parent >= 0:
-                    L.store3(s.f_n, g, parent, L.load3(s.f_n, g, parent) - L.cross3(a, force_on_b))
-                    L.store3(s.f_f, g, parent, L.load3(s.f_f, g, parent) - force_on_b)
+                    L.store3(s.f_n, g, parent, parent_f_n - L.cross3(a, force_on_b))
+                    L.store3(s.f_f, g, parent, parent_f_f - force_on_b)
             L.store3(s.f_n, g, b, f_n)
             L.store3(s.f_f, g, b, f_f)
             s.tau[g, b] = lane()
+            prev_rot = rot
+            prev_pos = pos
+            prev_w = w
+            prev_v = v
+            prev_f_n = f_n
+            prev_f_f = f_f
 
     @wp.func
     def apply_springs(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
@@ -333,8 +358,24 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         return inertia, com, w, v, mom_top, mom_bottom
 
     @wp.func
-    def articulated_body(m: ModelArrays, g: int, s: LaneScratch):
-        """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
+    def chained(p: LaneParams, b: int):
+        """1 where body b + 1 is b's only child and values pass between them in registers: at
+        one lane per thread only (CUDA, DRAM-bound); at 8 lanes (CPU, in L1) the carried values
+        would spill the vector registers."""
+        if wp.static(W == 1):
+            return p.chain_child[b]
+        return 0
+
+    @wp.func
+    def articulated_body(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
+        """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd.
+        At one lane per thread (CUDA, DRAM-bound) a chain link hands values on in registers:
+        where body b + 1 is b's only child (p.chain_child[b]), pass 2 hands b + 1's share of
+        I^A_b and p^A_b to b, and pass 3 b's acceleration to b + 1, instead of through s.
+        The arithmetic is the same either way (tests/test_simd.py holds one lane to eight)."""
+        carry_inertia = lane_inertia()
+        carry_n = lane3()
+        carry_f = lane3()
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
             inertia, com, w, v, mom_top, mom_bottom = body_momentum(m, g, b, s)
@@ -342,9 +383,14 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             force_n = force_n - L.load3(s.f_n, g, b)
             force_f = force_f - L.load3(s.f_f, g, b)
             if m.has_children[b] != 0:
-                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
-                force_n = force_n + L.load3(s.art_n, g, b)
-                force_f = force_f + L.load3(s.art_f, g, b)
+                if chained(p, b) != 0:
+                    inertia = inertia + carry_inertia
+                    force_n = force_n + carry_n
+                    force_f = force_f + carry_f
+                else:
+                    inertia = inertia + L.load_inertia(s.art_inertia, g, b)
+                    force_n = force_n + L.load3(s.art_n, g, b)
+                    force_f = force_f + L.load3(s.art_f, g, b)
             S_top = L.load3(s.s_top, g, b)
             S_bottom = L.load3(s.s_bottom, g, b)
             U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
@@ -362,7 +408,11 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                 u_d = L.mul(u, d_inv)
                 pass_n = force_n + pass_n + L.scale3(U_top, u_d)
                 pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
-                if m.first_child[b] != 0:
+                if chained(p, parent) != 0:
+                    carry_inertia = inertia_a
+                    carry_n = pass_n
+                    carry_f = pass_f
+                elif m.first_child[b] != 0:
                     L.store_inertia(s.art_inertia, g, parent, inertia_a)
                     L.store3(s.art_n, g, parent, pass_n)
                     L.store3(s.art_f, g, parent, pass_f)
@@ -371,11 +421,16 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                                     L.load_inertia(s.art_inertia, g, parent) + inertia_a)
                     L.store3(s.art_n, g, parent, L.load3(s.art_n, g, parent) + pass_n)
                     L.store3(s.art_f, g, parent, L.load3(s.art_f, g, parent) + pass_f)
+        prev_a_w = lane3()
+        prev_a_v = lane3()
         for b in range(m.n_dof):
             parent = m.parent[b]
             a_w = lane3()
             a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
-            if parent >= 0:
+            if parent >= 0 and chained(p, parent) != 0:
+                a_w = prev_a_w
+                a_v = prev_a_v
+            elif parent >= 0:
                 a_w = L.load3(s.acc_w, g, parent)
                 a_v = L.load3(s.acc_v, g, parent)
             a_w = a_w + L.load3(s.bias_w, g, b)
@@ -384,8 +439,13 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                         - L.dot3(L.load3(s.u_bottom, g, b), a_v),
                         s.d_inv[g, b])
             s.qdd[g, b] = qdd
-            L.store3(s.acc_w, g, b, a_w + L.scale3(L.load3(s.s_top, g, b), qdd))
-            L.store3(s.acc_v, g, b, a_v + L.scale3(L.load3(s.s_bottom, g, b), qdd))
+            a_w = a_w + L.scale3(L.load3(s.s_top, g, b), qdd)
+            a_v = a_v + L.scale3(L.load3(s.s_bottom, g, b), qdd)
+            if chained(p, b) == 0:  # else only b + 1 reads it, from prev_a
+                L.store3(s.acc_w, g, b, a_w)
+                L.store3(s.acc_v, g, b, a_v)
+            prev_a_w = a_w
+            prev_a_v = a_v
 
     @wp.func
     def forward_dynamics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
@@ -402,7 +462,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             body_velocities(m, g, qd, s)
         apply_springs(m, p, g, q, qd, rest, s)
         contacts.apply_contacts(m, g, c, update_contacts, s)
-        articulated_body(m, g, s)
+        articulated_body(m, p, g, s)
 
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,

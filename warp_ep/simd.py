@@ -133,8 +133,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     m = sim.upload_model(model, device, "float32")
     p = S_.LaneParams()
-    p.joint_rot_identity = _joint_rot_identity(model, device)
-    p.body_spring, p.spring_in_pass = _springs_in_tree_pass(model, batch.spring_mode, device)
+    _set_tree_arrays(p, model, batch.spring_mode, device)
     p.stiffness, p.damping = lanes(batch.stiffness), lanes(batch.damping)
     p.ep_rest, p.ep_q = lanes(ep_rest), lanes(batch.ep_q)
     p.ramp_steps = lanes(batch.ramp_steps, L.ilane, np.int32)
@@ -233,6 +232,24 @@ def _set_floating_origin(p, model, L) -> None:
     p.recentre_axis = L.vec3(*axis)
 
 
+def _set_tree_arrays(p, model, spring_mode: str, device: str) -> None:
+    """The model's per-body flags that kernels/simd.py reads from LaneParams."""
+    p.joint_rot_identity = _joint_rot_identity(model, device)
+    p.body_spring, p.spring_in_pass = _springs_in_tree_pass(model, spring_mode, device)
+    p.chain_child = _chain_child(model, device)
+
+
+def _chain_child(model, device: str):
+    """1 where body b + 1 is body b's only child (a link of a chain): at one lane per thread
+    the ABA passes values between the two in registers (simd.articulated_body)."""
+    parent = np.asarray(model.parent)
+    n = len(parent)
+    children = np.bincount(parent[parent >= 0], minlength=n)
+    flags = np.array([b + 1 < n and parent[b + 1] == b and children[b] == 1 for b in range(n)],
+                     np.int32)
+    return sim.to_device(flags, sim.warp().int32, device)
+
+
 def _springs_in_tree_pass(model, spring_mode: str, device: str):
     """(body_spring [body], spring_in_pass [spring]): the muscle springs that simd.tree_pass
     applies, one per body, joining the body to its parent (the world for a root); the rest, and
@@ -327,8 +344,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
         return lane_array(values, width, L.lane, device)
 
     p = S_.LaneParams()
-    p.joint_rot_identity = _joint_rot_identity(model, device)
-    p.body_spring, p.spring_in_pass = _springs_in_tree_pass(model, spring_mode, device)
+    _set_tree_arrays(p, model, spring_mode, device)
     p.stiffness, p.damping = lanes(stiffness, (M, S)), lanes(damping, (M, S))
     p.spring_mode = {"muscle": 0, "joint": 1}[spring_mode]
     x = S_.LaneState()

@@ -21,7 +21,12 @@ accelerations), but an articulated inertia is its 21 independent entries (with t
 thread (CUDA), whose simd.tree_pass fuses kinematics, velocities and each body's spring to its
 parent: the velocities reuse the motion subspace in registers (6 fewer reads per body), and such
 a spring reads only K, B, its rest length and its parent's forces (read and written), the
-child's forces starting in registers.
+child's forces starting in registers. ``bytes_lanes_cuda`` also counts the chain links' register
+hand-over (simd.tree_pass, simd.articulated_body; ``bytes_lanes_cuda_no_chain`` without it): a
+body whose parent is the body just done (b - 1) reads no parent rotation, origin, velocity or
+(for its spring) forces, 18 + 6 numbers; where b is that parent's only child, neither b's share
+of the articulated inertia and bias force (27) is written nor read back, nor the parent's
+acceleration (6) stored and reloaded.
 """
 
 import json
@@ -68,16 +73,23 @@ def count(model) -> dict:
     fused = art_traffic(children, parent, ART)
     in_pass = sum(1 for k in range(model.n_springs)  # as warp_ep.simd._springs_in_tree_pass
                   if model.spring_body_a[k] == parent[model.spring_body_b[k]])
+    follows = [b for b in range(1, n) if parent[b] == b - 1]
+    spring_follows = sum(1 for k in range(model.n_springs)
+                         if model.spring_body_b[k] in follows
+                         and model.spring_body_a[k] == parent[model.spring_body_b[k]])
+    chained = [b for b in follows if len(children[b - 1]) == 1]
+    chain_saved = 18 * len(follows) + 6 * spring_follows + (2 * ART_LANES + 12) * len(chained)
     S, C = model.n_springs, model.n_contacts if model.meta.get("base") == "planar" else 0
     flops = n * sum(FLOPS_BODY.values()) + S * FLOPS_SPRING + C * FLOPS_SPHERE + n * FLOPS_DOF
     other = n * ELEMS_BODY_FIXED + S * ELEMS_SPRING + C * ELEMS_SPHERE + n * ELEMS_DOF
+    lanes_cuda = (other + art_traffic(children, parent, ART_LANES) - n * ELEMS_BODY_SAVED_IN_PASS
+                  - in_pass * (ELEMS_SPRING - ELEMS_SPRING_IN_PASS))
     return {"model": model.name, "bodies": n, "springs": S, "contact_spheres": C,
             "flops": flops, "sincos": n, "bytes_unfused": 4 * (other + unfused),
             "bytes_fused": 4 * (other + fused),
             "bytes_lanes": 4 * (other + art_traffic(children, parent, ART_LANES)),
-            "bytes_lanes_cuda": 4 * (other + art_traffic(children, parent, ART_LANES)
-                                     - n * ELEMS_BODY_SAVED_IN_PASS
-                                     - in_pass * (ELEMS_SPRING - ELEMS_SPRING_IN_PASS))}
+            "bytes_lanes_cuda_no_chain": 4 * lanes_cuda,
+            "bytes_lanes_cuda": 4 * (lanes_cuda - chain_saved)}
 
 
 # machine figures used for the ceilings (see docs/performance.md for where they come from)
