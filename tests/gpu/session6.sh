@@ -15,6 +15,9 @@
 #   call against 114.7 M/s of time-stepping launches, session 5): cProfile of warp-ep bench.
 # ncu: Nsight Compute's DRAM, L2 and L1 bytes of one lane-kernel launch (65536 x 200 steps), to
 #   set the cost model's counted bytes against what DRAM really moves (skipped without ncu);
+# ab: the lane kernel's own rate (131072 x 4000 steps, humanoid and humanoid-walk) at this commit
+#   and at the commit in .gpu/old (git archive, carried; session 6: 9cf8f80, before the chain-link
+#   register hand-over), the old one first, in one call;
 # first: tests, sweep and profile in one call (timeouts keep it under the 600 s a call may run;
 #   what finished is in $OUT either way).
 # Writes $OUT/*.txt / *.jsonl.
@@ -57,6 +60,16 @@ ncu)
         --metrics dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,l1tex__t_bytes.sum,gpu__time_duration.sum,sm__warps_active.avg.pct_of_peak_sustained_active,dram__throughput.avg.pct_of_peak_sustained_elapsed,launch__registers_per_thread \
         python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 65536 --steps 200 \
         --repeats 1 2>&1 | tail -60 | tee -a $OUT/ncu.txt ;;
+ab)
+    ln -sfn ../kernels .gpu/old/warp_ep/kernels
+    echo "old: $(cat .gpu/old/COMMIT)" | tee -a $OUT/ab.jsonl
+    (cd .gpu/old && PYTHONPATH=/tmp/site:$PWD timeout 280 python3 tests/gpu/bench_lanes.py \
+        --model humanoid --model humanoid-walk --width 1 --batch 131072 --steps 4000 \
+        --repeats 1 2>>$OUT/ab_err.txt | grep -v scalar | tee -a $OUT/ab.jsonl)
+    echo "new: $(git rev-parse --short HEAD)" | tee -a $OUT/ab.jsonl
+    timeout 280 python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
+        --batch 131072 --steps 4000 --repeats 1 2>>$OUT/ab_err.txt | grep -v scalar | tee -a $OUT/ab.jsonl
+    tail -5 $OUT/ab_err.txt ;;
 sweep)
     WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
 sweep16)
