@@ -58,6 +58,7 @@ def main():
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--device", default="cuda")
+    ap.add_argument("--no-scalar", action="store_true", help="time the lane kernel only")
     ap.add_argument("--block-dim", type=int, action="append",
                     help="threads per CUDA block of the simulate launches (default: Warp's 256)")
     args = ap.parse_args()
@@ -70,7 +71,8 @@ def main():
         ground = bench_ground(model)
         for N in batches:
             batch = bench_batch(model, N, seed=0)
-            cases = [("scalar", "scalar", None, None)] + [
+            cases = [] if args.no_scalar else [("scalar", "scalar", None, None)]
+            cases += [
                 (f"lanes_{w}", "simd", w, b) for w in widths for b in (args.block_dim or [None])]
             for label, kernel, width, block_dim in cases:
                 if block_dim is not None:

@@ -65,10 +65,10 @@ ab)
     echo "old: $(cat .gpu/old/COMMIT)" | tee -a $OUT/ab.jsonl
     (cd .gpu/old && PYTHONPATH=/tmp/site:$PWD timeout 280 python3 tests/gpu/bench_lanes.py \
         --model humanoid --model humanoid-walk --width 1 --batch 131072 --steps 4000 \
-        --repeats 1 2>>$OUT/ab_err.txt | grep -v scalar | tee -a $OUT/ab.jsonl)
+        --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl)
     echo "new: $(git rev-parse --short HEAD)" | tee -a $OUT/ab.jsonl
     timeout 280 python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
-        --batch 131072 --steps 4000 --repeats 1 2>>$OUT/ab_err.txt | grep -v scalar | tee -a $OUT/ab.jsonl
+        --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl
     tail -5 $OUT/ab_err.txt ;;
 sweep)
     WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
