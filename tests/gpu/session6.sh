@@ -18,8 +18,9 @@
 # ab: the lane kernel's own rate (131072 x 4000 steps, humanoid and humanoid-walk) at this commit
 #   and at the commit in .gpu/old (git archive, carried; session 6: 9cf8f80, before the chain-link
 #   register hand-over), the old one first, in one call;
-# first: tests, sweep and profile in one call (timeouts keep it under the 600 s a call may run;
-#   what finished is in $OUT either way).
+# first: tests, sweep and the MuJoCo Warp ratio (65536 x 1000) in one call (timeouts keep it
+#   under the 600 s a call may run; what finished is in $OUT either way);
+# second: ab, profile and ncu in one call.
 # Writes $OUT/*.txt / *.jsonl.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
@@ -27,12 +28,18 @@ python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/n
 nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $OUT/gpu.txt
 case "${1:-tests}" in
 first)
-    timeout 300 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
+    timeout 290 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
         > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
-    WARP_EP_CUDA_AUTO=simd timeout 170 bash tests/gpu/sweep_1m.sh 8
+    WARP_EP_CUDA_AUTO=simd timeout 150 bash tests/gpu/sweep_1m.sh 8
+    timeout 130 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
+        --device cuda --kernel simd --vs-mujoco --repeats 2 2>>$OUT/bench_err.txt \
+        | tee -a $OUT/bench.jsonl ;;
+second)
+    bash tests/gpu/session6.sh ab
     timeout 90 python3 -m cProfile -s tottime -m warp_ep.cli bench --model humanoid \
         --batch 65536 --steps 1000 --device cuda --kernel simd --repeats 3 2>&1 | head -60 \
-        > $OUT/profile.txt ;;
+        > $OUT/profile.txt
+    bash tests/gpu/session6.sh ncu ;;
 tests)
     python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 | tee $OUT/cuda_tests.txt ;;
 long)
