@@ -358,90 +358,133 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         return inertia, com, w, v, mom_top, mom_bottom
 
     @wp.func
-    def chained(p: LaneParams, b: int):
-        """1 where body b + 1 is b's only child and values pass between them in registers: at
-        one lane per thread only (CUDA, DRAM-bound); at 8 lanes (CPU, in L1) the carried values
-        would spill the vector registers."""
-        if wp.static(W == 1):
-            return p.chain_child[b]
-        return 0
+    def own_articulated(m: ModelArrays, g: int, b: int, s: LaneScratch):
+        """Body b's own part of I^A_b and p^A_b: its rigid inertia and v x* I v - f_ext."""
+        inertia, com, w, v, mom_top, mom_bottom = body_momentum(m, g, b, s)
+        force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
+        force_n = force_n - L.load3(s.f_n, g, b)
+        force_f = force_f - L.load3(s.f_f, g, b)
+        return inertia, force_n, force_f
 
     @wp.func
-    def articulated_body(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
-        """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd.
-        At one lane per thread (CUDA, DRAM-bound) a chain link hands values on in registers:
-        where body b + 1 is b's only child (p.chain_child[b]), pass 2 hands b + 1's share of
-        I^A_b and p^A_b to b, and pass 3 b's acceleration to b + 1, instead of through s.
-        The arithmetic is the same either way (tests/test_simd.py holds one lane to eight)."""
+    def hand_to_parent(m: ModelArrays, g: int, b: int, inertia: lane_inertia, force_n: lane3,
+                       force_f: lane3, s: LaneScratch):
+        """Pass 2 at body b from the complete I^A_b, p^A_b: stores U_b = I^A_b S_b,
+        1/D_b = 1 / (S_b . U_b) and u_b = tau_b - S_b . p^A_b, and returns b's share of its
+        parent's sums, I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D (meaningless for a
+        root, whose caller ignores it)."""
+        S_top = L.load3(s.s_top, g, b)
+        S_bottom = L.load3(s.s_bottom, g, b)
+        U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
+        d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
+        u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
+        L.store3(s.u_top, g, b, U_top)
+        L.store3(s.u_bottom, g, b, U_bottom)
+        s.d_inv[g, b] = d_inv
+        s.u[g, b] = u
+        inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
+        pass_n, pass_f = L.inertia_apply(inertia_a, L.load3(s.bias_w, g, b),
+                                         L.load3(s.bias_v, g, b))
+        u_d = L.mul(u, d_inv)
+        pass_n = force_n + pass_n + L.scale3(U_top, u_d)
+        pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
+        return inertia_a, pass_n, pass_f
+
+    @wp.func
+    def add_to_parent(m: ModelArrays, g: int, b: int, inertia_a: lane_inertia, pass_n: lane3,
+                      pass_f: lane3, s: LaneScratch):
+        """Adds body b's share to its parent's sums in s (the first child to get there sets them)."""
+        parent = m.parent[b]
+        if m.first_child[b] != 0:
+            L.store_inertia(s.art_inertia, g, parent, inertia_a)
+            L.store3(s.art_n, g, parent, pass_n)
+            L.store3(s.art_f, g, parent, pass_f)
+        else:
+            L.store_inertia(s.art_inertia, g, parent,
+                            L.load_inertia(s.art_inertia, g, parent) + inertia_a)
+            L.store3(s.art_n, g, parent, L.load3(s.art_n, g, parent) + pass_n)
+            L.store3(s.art_f, g, parent, L.load3(s.art_f, g, parent) + pass_f)
+
+    @wp.func
+    def body_acceleration(g: int, b: int, a_w: lane3, a_v: lane3, s: LaneScratch):
+        """Pass 3 at body b from its parent's acceleration (a_w, a_v):
+        qdd_b = (u_b - U_b . (a_p + c_b)) / D_b (stored) and a_b = a_p + c_b + S_b qdd_b."""
+        a_w = a_w + L.load3(s.bias_w, g, b)
+        a_v = a_v + L.load3(s.bias_v, g, b)
+        qdd = L.mul(s.u[g, b] - L.dot3(L.load3(s.u_top, g, b), a_w)
+                    - L.dot3(L.load3(s.u_bottom, g, b), a_v),
+                    s.d_inv[g, b])
+        s.qdd[g, b] = qdd
+        return a_w + L.scale3(L.load3(s.s_top, g, b), qdd), a_v + L.scale3(L.load3(s.s_bottom, g, b), qdd)
+
+    @wp.func
+    def articulated_body(m: ModelArrays, g: int, s: LaneScratch):
+        """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
+        for r in range(m.n_dof):
+            b = m.n_dof - 1 - r
+            inertia, force_n, force_f = own_articulated(m, g, b, s)
+            if m.has_children[b] != 0:
+                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
+                force_n = force_n + L.load3(s.art_n, g, b)
+                force_f = force_f + L.load3(s.art_f, g, b)
+            inertia_a, pass_n, pass_f = hand_to_parent(m, g, b, inertia, force_n, force_f, s)
+            if m.parent[b] >= 0:
+                add_to_parent(m, g, b, inertia_a, pass_n, pass_f, s)
+        for b in range(m.n_dof):
+            parent = m.parent[b]
+            a_w = lane3()
+            a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
+            if parent >= 0:
+                a_w = L.load3(s.acc_w, g, parent)
+                a_v = L.load3(s.acc_v, g, parent)
+            a_w, a_v = body_acceleration(g, b, a_w, a_v, s)
+            L.store3(s.acc_w, g, b, a_w)
+            L.store3(s.acc_v, g, b, a_v)
+
+    @wp.func
+    def articulated_body_chained(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
+        """articulated_body at one lane per thread (CUDA, DRAM-bound): where body b + 1 is b's
+        only child (p.chain_child[b], a link of a chain), pass 2 hands b + 1's share of I^A_b and
+        p^A_b to b, and pass 3 b's acceleration to b + 1, in registers instead of through s.
+        The same arithmetic in the same order (tests/test_simd.py holds one lane to eight)."""
         carry_inertia = lane_inertia()
         carry_n = lane3()
         carry_f = lane3()
         for r in range(m.n_dof):
             b = m.n_dof - 1 - r
-            inertia, com, w, v, mom_top, mom_bottom = body_momentum(m, g, b, s)
-            force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
-            force_n = force_n - L.load3(s.f_n, g, b)
-            force_f = force_f - L.load3(s.f_f, g, b)
-            if m.has_children[b] != 0:
-                if chained(p, b) != 0:
-                    inertia = inertia + carry_inertia
-                    force_n = force_n + carry_n
-                    force_f = force_f + carry_f
-                else:
-                    inertia = inertia + L.load_inertia(s.art_inertia, g, b)
-                    force_n = force_n + L.load3(s.art_n, g, b)
-                    force_f = force_f + L.load3(s.art_f, g, b)
-            S_top = L.load3(s.s_top, g, b)
-            S_bottom = L.load3(s.s_bottom, g, b)
-            U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
-            d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
-            u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
-            L.store3(s.u_top, g, b, U_top)
-            L.store3(s.u_bottom, g, b, U_bottom)
-            s.d_inv[g, b] = d_inv
-            s.u[g, b] = u
+            inertia, force_n, force_f = own_articulated(m, g, b, s)
+            if p.chain_child[b] != 0:
+                inertia = inertia + carry_inertia
+                force_n = force_n + carry_n
+                force_f = force_f + carry_f
+            elif m.has_children[b] != 0:
+                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
+                force_n = force_n + L.load3(s.art_n, g, b)
+                force_f = force_f + L.load3(s.art_f, g, b)
+            inertia_a, pass_n, pass_f = hand_to_parent(m, g, b, inertia, force_n, force_f, s)
             parent = m.parent[b]
             if parent >= 0:
-                inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
-                pass_n, pass_f = L.inertia_apply(inertia_a, L.load3(s.bias_w, g, b),
-                                                 L.load3(s.bias_v, g, b))
-                u_d = L.mul(u, d_inv)
-                pass_n = force_n + pass_n + L.scale3(U_top, u_d)
-                pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
-                if chained(p, parent) != 0:
+                if p.chain_child[parent] != 0:
                     carry_inertia = inertia_a
                     carry_n = pass_n
                     carry_f = pass_f
-                elif m.first_child[b] != 0:
-                    L.store_inertia(s.art_inertia, g, parent, inertia_a)
-                    L.store3(s.art_n, g, parent, pass_n)
-                    L.store3(s.art_f, g, parent, pass_f)
                 else:
-                    L.store_inertia(s.art_inertia, g, parent,
-                                    L.load_inertia(s.art_inertia, g, parent) + inertia_a)
-                    L.store3(s.art_n, g, parent, L.load3(s.art_n, g, parent) + pass_n)
-                    L.store3(s.art_f, g, parent, L.load3(s.art_f, g, parent) + pass_f)
+                    add_to_parent(m, g, b, inertia_a, pass_n, pass_f, s)
         prev_a_w = lane3()
         prev_a_v = lane3()
         for b in range(m.n_dof):
             parent = m.parent[b]
             a_w = lane3()
             a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
-            if parent >= 0 and chained(p, parent) != 0:
-                a_w = prev_a_w
-                a_v = prev_a_v
-            elif parent >= 0:
-                a_w = L.load3(s.acc_w, g, parent)
-                a_v = L.load3(s.acc_v, g, parent)
-            a_w = a_w + L.load3(s.bias_w, g, b)
-            a_v = a_v + L.load3(s.bias_v, g, b)
-            qdd = L.mul(s.u[g, b] - L.dot3(L.load3(s.u_top, g, b), a_w)
-                        - L.dot3(L.load3(s.u_bottom, g, b), a_v),
-                        s.d_inv[g, b])
-            s.qdd[g, b] = qdd
-            a_w = a_w + L.scale3(L.load3(s.s_top, g, b), qdd)
-            a_v = a_v + L.scale3(L.load3(s.s_bottom, g, b), qdd)
-            if chained(p, b) == 0:  # else only b + 1 reads it, from prev_a
+            if parent >= 0:
+                if p.chain_child[parent] != 0:
+                    a_w = prev_a_w
+                    a_v = prev_a_v
+                else:
+                    a_w = L.load3(s.acc_w, g, parent)
+                    a_v = L.load3(s.acc_v, g, parent)
+            a_w, a_v = body_acceleration(g, b, a_w, a_v, s)
+            if p.chain_child[b] == 0:  # else only b + 1 reads it, from prev_a
                 L.store3(s.acc_w, g, b, a_w)
                 L.store3(s.acc_v, g, b, a_v)
             prev_a_w = a_w
@@ -462,7 +505,10 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             body_velocities(m, g, qd, s)
         apply_springs(m, p, g, q, qd, rest, s)
         contacts.apply_contacts(m, g, c, update_contacts, s)
-        articulated_body(m, p, g, s)
+        if wp.static(W == 1):
+            articulated_body_chained(m, p, g, s)
+        else:
+            articulated_body(m, g, s)
 
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
