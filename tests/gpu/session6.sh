@@ -20,7 +20,7 @@
 #   register hand-over), the old one first, in one call;
 # first: tests, sweep and the MuJoCo Warp ratio (65536 x 1000) in one call (timeouts keep it
 #   under the 600 s a call may run; what finished is in $OUT either way);
-# second: ab, profile and ncu in one call.
+# second: ab, profile, the memory-pool probe and ncu in one call.
 # Writes $OUT/*.txt / *.jsonl.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
@@ -39,6 +39,7 @@ second)
     timeout 90 python3 -m cProfile -s tottime -m warp_ep.cli bench --model humanoid \
         --batch 65536 --steps 1000 --device cuda --kernel simd --repeats 3 2>&1 | head -60 \
         > $OUT/profile.txt
+    timeout 60 python3 tests/gpu/mempool_probe.py 2>>$OUT/bench_err.txt | tee $OUT/mempool.jsonl
     bash tests/gpu/session6.sh ncu ;;
 tests)
     python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 | tee $OUT/cuda_tests.txt ;;
