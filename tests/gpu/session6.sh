@@ -20,7 +20,7 @@
 #   register hand-over), the old one first, in one call;
 # first: tests, sweep and the MuJoCo Warp ratio (65536 x 1000) in one call (timeouts keep it
 #   under the 600 s a call may run; what finished is in $OUT either way);
-# second: ab, profile, the memory-pool probe and ncu in one call.
+# second: ab, the memory-pool probe and ncu in one call.
 # Writes $OUT/*.txt / *.jsonl.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
@@ -36,11 +36,8 @@ first)
         | tee -a $OUT/bench.jsonl ;;
 second)
     bash tests/gpu/session6.sh ab
-    timeout 90 python3 -m cProfile -s tottime -m warp_ep.cli bench --model humanoid \
-        --batch 65536 --steps 1000 --device cuda --kernel simd --repeats 3 2>&1 | head -60 \
-        > $OUT/profile.txt
     timeout 60 python3 tests/gpu/mempool_probe.py 2>>$OUT/bench_err.txt | tee $OUT/mempool.jsonl
-    bash tests/gpu/session6.sh ncu ;;
+    NCU_TIMEOUT=120 bash tests/gpu/session6.sh ncu ;;
 tests)
     python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 | tee $OUT/cuda_tests.txt ;;
 long)
@@ -64,7 +61,7 @@ profile)
 ncu)
     ncu_bin=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
     echo "ncu: ${ncu_bin:-none}" | tee $OUT/ncu.txt
-    [ -n "$ncu_bin" ] && timeout 240 $ncu_bin --target-processes all -k regex:simulate -c 8 \
+    [ -n "$ncu_bin" ] && timeout ${NCU_TIMEOUT:-240} $ncu_bin --target-processes all -k regex:simulate -c 8 \
         --metrics dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,l1tex__t_bytes.sum,gpu__time_duration.sum,sm__warps_active.avg.pct_of_peak_sustained_active,dram__throughput.avg.pct_of_peak_sustained_elapsed,launch__registers_per_thread \
         python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 65536 --steps 200 \
         --repeats 1 2>&1 | tail -60 | tee -a $OUT/ncu.txt ;;
