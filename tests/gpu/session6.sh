@@ -31,6 +31,8 @@ first)
     timeout 290 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
         > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
     WARP_EP_CUDA_AUTO=simd timeout 150 bash tests/gpu/sweep_1m.sh 8
+    timeout 45 python3 tests/perf/reach_shard_profile.py 65536 30 cuda 2>&1 | grep -v "^Warp\|^Module" \
+        > $OUT/shard_profile.txt
     timeout 130 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
         --device cuda --kernel simd --vs-mujoco --repeats 2 2>>$OUT/bench_err.txt \
         | tee -a $OUT/bench.jsonl ;;
