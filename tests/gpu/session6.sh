@@ -28,7 +28,7 @@ python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/n
 nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $OUT/gpu.txt
 case "${1:-tests}" in
 first)
-    timeout 290 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
+    timeout 235 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
         > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
     WARP_EP_CUDA_AUTO=simd timeout 150 bash tests/gpu/sweep_1m.sh 8
     timeout 45 python3 tests/perf/reach_shard_profile.py 65536 30 cuda 2>&1 | grep -v "^Warp\|^Module" \
