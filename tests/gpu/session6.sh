@@ -20,6 +20,7 @@
 #   register hand-over), the old one first, in one call;
 # first: tests, sweep and the MuJoCo Warp ratio (65536 x 1000) in one call (timeouts keep it
 #   under the 600 s a call may run; what finished is in $OUT either way);
+# last: the humanoid's long rate, the lane kernel's CUDA tests, the MuJoCo Warp ratio (~400 s);
 # one: long (new kernel only), tests, the MuJoCo Warp ratio and the sweep, for a session with
 #   one call's device time left;
 # second: ab, the memory-pool probe and ncu in one call.
@@ -29,6 +30,14 @@ export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/null 2>&1 || true
 nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $OUT/gpu.txt
 case "${1:-tests}" in
+last)
+    timeout 140 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 131072 \
+        --steps 4000 --repeats 1 --no-scalar 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
+    timeout 150 python3 -m pytest -q -s -m cuda tests/test_cuda.py -k "lane or outputs or layouts" \
+        -p no:cacheprovider 2>&1 | tail -30 > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
+    timeout 100 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
+        --device cuda --kernel simd --vs-mujoco --repeats 2 2>>$OUT/bench_err.txt \
+        | tee -a $OUT/bench.jsonl ;;
 one)
     timeout 130 python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
         --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
