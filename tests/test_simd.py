@@ -323,11 +323,20 @@ def _arm_with_an_antagonist():
 def test_the_one_lane_tree_pass_gives_the_separate_passes_accelerations():
     """At one lane per thread (CUDA) kinematics, velocities and each body's spring to its parent
     run in one pass (simd.tree_pass), other springs in apply_springs; at 8 lanes (CPU) all in
-    separate passes. Same arithmetic in the same order: identical accelerations, with and
-    without a second spring on one joint, and close to the float64 scalar ABA."""
-    from warp_ep.simd import _springs_in_tree_pass
+    separate passes; at one lane a chain link also hands its values on in registers. Same
+    arithmetic in the same order: identical accelerations, with and without a second spring on
+    one joint, and close to the float64 scalar ABA."""
+    from warp_ep.simd import _chain_child, _springs_in_tree_pass
 
     arm2 = _arm_with_an_antagonist()
+    # the chain links whose values the one-lane kernel hands on in registers (the humanoid's
+    # arm, leg, spine and finger chains; the arm's shoulder and elbow), so the comparison below
+    # runs that path
+    chained = {m.name: _chain_child(m, "cpu").numpy() for m in (HUMANOID, ARM)}
+    assert chained["arm3"].tolist() == [1, 1, 0]
+    assert chained["humanoid"].sum() == 23
+    for b in np.flatnonzero(chained["humanoid"]):
+        assert np.flatnonzero(HUMANOID.parent == b).tolist() == [b + 1]
     for model in (HUMANOID, ARM, arm2):
         body_spring, in_pass = (a.numpy() for a in _springs_in_tree_pass(model, "muscle", "cpu"))
         first = np.array([k == np.flatnonzero(model.spring_body_b == model.spring_body_b[k])[0]
