@@ -76,6 +76,29 @@ def test_ep_schedule_switches_to_the_second_ep():
     assert traj.status[0] != 2
 
 
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_hold_rest_lengths_of_repeated_rows_are_those_of_each_row(precision):
+    """On the CPU rest_lengths solves each distinct (posture, stiffness) row once and copies it
+    to its repeats; the result is the statics kernel's row for row, bit for bit."""
+    from warp_ep import simulator as sim
+    from warp_ep.batch import rest_lengths
+
+    model = get_model("humanoid")
+    rng = np.random.default_rng(2)
+    q = model.q_initial + 0.3 * rng.uniform(-1, 1, (40, model.n_dof))
+    K = model.spring_stiffness * rng.uniform(0.5, 2.0, (40, 1))
+    take = rng.integers(0, 40, 300)
+    q, K = q[take], K[take]
+    q[:5] = q[5]  # the same posture under other stiffnesses stays its own row
+    ref = sim.postures_kernel_call(
+        model, "hold_rest_lengths", q, device="cpu", precision=precision,
+        extra=(sim.to_device(K, sim.kernels(precision).types.scalar, "cpu"), 0),
+        out_shape=lambda r: (r, model.n_springs))
+    rest = rest_lengths(model, q, K, precision=precision)
+    assert np.array_equal(rest, ref)
+    assert len(np.unique(rest, axis=0)) == len(np.unique(np.concatenate([q, K], 1), axis=0))
+
+
 def test_kinematic_rest_lengths_sag_under_gravity_hold_does_not():
     ep = plan.minimum_energy_posture(ARM, [[0.45, -0.2]]).q
     hold = simulate(Batch.build(ARM, ep, rest_mode="hold"), duration=2.0)

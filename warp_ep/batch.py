@@ -230,12 +230,26 @@ def rest_lengths(model: Model, q: np.ndarray, stiffness: np.ndarray, *, mode: st
             return q[:, model.spring_dof].copy()
         return sim.postures_kernel_call(model, "spring_lengths", q, device=device,
                                         precision=precision, out_shape=lambda r: (r, S))
+    stiffness = np.broadcast_to(np.asarray(stiffness, dtype=float), (q.shape[0], S))
+    inverse = None
+    if device == "cpu" and q.shape[0] > 1:
+        # on the CPU each row costs ~13 us (the statics kernel, one core), and a batch often
+        # repeats its rows (every instance starts from the same posture; a K x B x target grid
+        # has one EP per target and K): solve each distinct (posture, stiffness) row once.
+        # Rows are independent, so the result is the same bit for bit. (On CUDA the kernel is
+        # cheaper than finding the distinct rows.)
+        rows = np.ascontiguousarray(np.concatenate([q, stiffness], axis=1))
+        _, first, inverse = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize
+                                                              * rows.shape[1]))).ravel(),
+                                      return_index=True, return_inverse=True)
+        q, stiffness = q[first], stiffness[first]
     K = sim.kernels(precision)
-    k_dev = sim.to_device(np.broadcast_to(stiffness, (q.shape[0], S)), K.types.scalar, device)
-    return sim.postures_kernel_call(model, "hold_rest_lengths", q, device=device,
+    k_dev = sim.to_device(stiffness, K.types.scalar, device)
+    rest = sim.postures_kernel_call(model, "hold_rest_lengths", q, device=device,
                                     precision=precision,
                                     extra=(k_dev, SPRING_MODES[spring_mode]),
                                     out_shape=lambda r: (r, S))
+    return rest if inverse is None else rest[inverse.ravel()]
 
 
 # ---- simulation --------------------------------------------------------------------------------
