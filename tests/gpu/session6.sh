@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The next GPU session (after .gpu/install.sh): what session 5 left unmeasured, one mode per call.
-#   bash tests/gpu/session6.sh first | tests | sweep | sweep16 | sweep-scalar | bench |
-#                              bench-walk | long | profile
+# The next GPU session (after .gpu/install.sh): what sessions 5 and 6 left unmeasured (session 6
+# got no machine long enough to run any of it), one mode per call.
+#   bash tests/gpu/session6.sh first | second | one | last | ab | ncu | tests | sweep | sweep16 |
+#                              sweep-scalar | bench | bench-walk | long | profile
+# With ~900 s of device time: `first` then `second`; with ~600 s: `one`; with ~400 s: `last`.
 # tests: every CUDA test (the walker lane parity test and the layout test were rewritten after
 #   session 5's run; kernel="auto" on CUDA now takes the lane kernel);
 # sweep / sweep16: the 10^6-reach sweep with 8 / 16 workers after the host-side changes
