@@ -299,6 +299,22 @@ def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, mo
         assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field
 
 
+def test_chain_handover_off_gives_the_same_accelerations(monkeypatch):
+    """WARP_EP_CHAIN_HANDOVER=0 (for timing the hand-over on a GPU without another kernel)
+    passes every value through scratch: the same accelerations bit for bit; a bad value is
+    named."""
+    from warp_ep.simd import _chain_child
+
+    q, qd, rest, K, B = random_states(HUMANOID, 9, seed=3)
+    on = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1)
+    monkeypatch.setenv("WARP_EP_CHAIN_HANDOVER", "0")
+    assert not _chain_child(HUMANOID, "cpu").numpy().any()
+    assert np.array_equal(forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1), on)
+    monkeypatch.setenv("WARP_EP_CHAIN_HANDOVER", "no")
+    with pytest.raises(InputError, match="WARP_EP_CHAIN_HANDOVER"):
+        _chain_child(HUMANOID, "cpu")
+
+
 def _arm_with_an_antagonist():
     """arm3 plus a second (extensor-side) spring across the elbow: the one-lane tree pass
     applies one spring per body, so it leaves this one to apply_springs."""

@@ -241,12 +241,19 @@ def _set_tree_arrays(p, model, spring_mode: str, device: str) -> None:
 
 def _chain_child(model, device: str):
     """1 where body b + 1 is body b's only child (a link of a chain): at one lane per thread
-    the ABA passes values between the two in registers (simd.articulated_body)."""
+    the ABA passes values between the two in registers (simd.articulated_body_chained).
+    ``WARP_EP_CHAIN_HANDOVER=0`` sets none (every value through scratch, as before the
+    hand-over; the same results), to time the hand-over without compiling another kernel."""
     parent = np.asarray(model.parent)
     n = len(parent)
     children = np.bincount(parent[parent >= 0], minlength=n)
     flags = np.array([b + 1 < n and parent[b + 1] == b and children[b] == 1 for b in range(n)],
                      np.int32)
+    handover = os.environ.get("WARP_EP_CHAIN_HANDOVER", "1")
+    if handover not in ("0", "1"):
+        raise InputError("WARP_EP_CHAIN_HANDOVER", handover, "must be '0', '1' or unset")
+    if handover == "0":
+        flags[:] = 0
     return sim.to_device(flags, sim.warp().int32, device)
 
 

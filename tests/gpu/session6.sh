@@ -19,7 +19,8 @@
 #   set the cost model's counted bytes against what DRAM really moves (skipped without ncu);
 # ab: the lane kernel's own rate (131072 x 4000 steps, humanoid and humanoid-walk) at this commit
 #   and at the commit in .gpu/old (git archive, carried; session 6: 9cf8f80, before the chain-link
-#   register hand-over), the old one first, in one call;
+#   register hand-over), the old one first, then HEAD with WARP_EP_CHAIN_HANDOVER=0 (pass 2/3
+#   through scratch, same compiled kernel), in one call;
 # first: tests, sweep and the MuJoCo Warp ratio (65536 x 1000) in one call (timeouts keep it
 #   under the 600 s a call may run; what finished is in $OUT either way);
 # last: the humanoid's long rate, the lane kernel's CUDA tests, the MuJoCo Warp ratio (~400 s);
@@ -35,6 +36,8 @@ case "${1:-tests}" in
 last)
     timeout 140 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 131072 \
         --steps 4000 --repeats 1 --no-scalar 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
+    WARP_EP_CHAIN_HANDOVER=0 timeout 40 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 \
+        --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
     timeout 150 python3 -m pytest -q -s -m cuda tests/test_cuda.py -k "lane or outputs or layouts" \
         -p no:cacheprovider 2>&1 | tail -30 > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
     timeout 100 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
@@ -97,6 +100,9 @@ ab)
         --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl)
     echo "new: $(git rev-parse --short HEAD)" | tee -a $OUT/ab.jsonl
     timeout 280 python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
+        --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl
+    echo "new, WARP_EP_CHAIN_HANDOVER=0 (pass 2/3 through scratch; same kernel)" | tee -a $OUT/ab.jsonl
+    WARP_EP_CHAIN_HANDOVER=0 timeout 60 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 \
         --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl
     tail -5 $OUT/ab_err.txt ;;
 sweep)
