@@ -315,6 +315,27 @@ def test_chain_handover_off_gives_the_same_accelerations(monkeypatch):
         _chain_child(HUMANOID, "cpu")
 
 
+def test_cost_model_counts_the_chain_links_the_kernel_hands_over():
+    """tests/perf/cost_model.py counts the hand-over's savings from the topology on its own
+    (docs/performance.md quotes it); it must name the same links as warp_ep.simd._chain_child,
+    and the hand-over must lower the one-lane byte count."""
+    import importlib.util
+    from pathlib import Path
+
+    from warp_ep.simd import _chain_child
+
+    path = Path(__file__).parent / "perf" / "cost_model.py"
+    spec = importlib.util.spec_from_file_location("cost_model", path)
+    cost_model = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cost_model)
+    for name in ("arm3", "humanoid", "humanoid-walk"):
+        model = get_model(name)
+        counted = cost_model.count(model)
+        flags = _chain_child(model, "cpu").numpy()
+        assert counted["chained_links"] == int(flags.sum()), name
+        assert counted["bytes_lanes_cuda"] < counted["bytes_lanes_cuda_no_chain"], name
+
+
 def _arm_with_an_antagonist():
     """arm3 plus a second (extensor-side) spring across the elbow: the one-lane tree pass
     applies one spring per body, so it leaves this one to apply_springs."""

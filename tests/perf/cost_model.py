@@ -88,6 +88,7 @@ def count(model) -> dict:
             "flops": flops, "sincos": n, "bytes_unfused": 4 * (other + unfused),
             "bytes_fused": 4 * (other + fused),
             "bytes_lanes": 4 * (other + art_traffic(children, parent, ART_LANES)),
+            "chained_links": len(chained),
             "bytes_lanes_cuda_no_chain": 4 * lanes_cuda,
             "bytes_lanes_cuda": 4 * (lanes_cuda - chain_saved)}
 
