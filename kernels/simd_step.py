@@ -209,34 +209,28 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return fallen
 
     @wp.func
+    def recorded(value: lane, running: ilane, n_running: int):
+        """A recorded frame's value: ``value`` in the running lanes, NaN in the stopped ones."""
+        if n_running < W:
+            return keep_stopped(value, lane(wp.nan), running)
+        return value
+
+    @wp.func
     def record_frame(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact,
                      r: LaneRecorder, g: int, frame: int, running: ilane, n_running: int):
         """q (the slide with the floating origin added), qd, rest lengths and contact forces of
         the running lanes (the stopped lanes' frames stay NaN); qd and the rest lengths only
         where the recorder asks for them."""
-        nan = lane(wp.nan)
         if c.enabled != 0:
             for k in range(m.n_contacts):
-                force = c.normal_force[g, k]
-                if n_running < W:
-                    force = keep_stopped(force, nan, running)
-                r.contact_force[g, frame, k] = force
+                r.contact_force[g, frame, k] = recorded(c.normal_force[g, k], running, n_running)
         for j in range(m.n_dof):
-            q = with_origin(p, x, g, j)
-            if n_running < W:
-                q = keep_stopped(q, nan, running)
-            r.q[g, frame, j] = q
+            r.q[g, frame, j] = recorded(with_origin(p, x, g, j), running, n_running)
             if r.record_qd != 0:
-                qd = x.qd[g, j]
-                if n_running < W:
-                    qd = keep_stopped(qd, nan, running)
-                r.qd[g, frame, j] = qd
+                r.qd[g, frame, j] = recorded(x.qd[g, j], running, n_running)
         if r.record_rest != 0:
             for k in range(m.n_springs):
-                rest = x.rest[g, k]
-                if n_running < W:
-                    rest = keep_stopped(rest, nan, running)
-                r.rest[g, frame, k] = rest
+                r.rest[g, frame, k] = recorded(x.rest[g, k], running, n_running)
 
     @wp.func
     def running_lanes(x: LaneState, g: int):

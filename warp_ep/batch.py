@@ -488,7 +488,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
               for name in FRAME_OUTPUTS}
     return Trajectory(
         model_name=model.name, dt=dt, record_every=int(record_every),
-        t=np.arange(n_frames) * dt * record_every, **frames, status=status, ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
+        t=np.arange(n_frames) * dt * record_every, **frames, status=status,
+        ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
         initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
 
 
