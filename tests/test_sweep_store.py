@@ -54,9 +54,12 @@ def store_arrays(path) -> dict:
 
 def assert_same_store(a, b):
     """Every variable (params, indices, outputs, status, shard seeds and markers) bit-identical,
-    and the attrs equal but for the creation time."""
+    and the attrs equal but for the creation time. The shard timings are wall times, so they
+    only have to be present for the same shards."""
     xa, xb = store_arrays(a), store_arrays(b)
     assert sorted(xa) == sorted(xb)
+    ta, tb = xa.pop("shard_seconds"), xb.pop("shard_seconds")
+    assert np.array_equal(np.isfinite(ta), np.isfinite(tb))
     for name in xa:
         assert xa[name].dtype == xb[name].dtype, name
         assert xa[name].shape == xb[name].shape, name
@@ -114,6 +117,45 @@ def test_store_contents(reference):
 
     plain = xr.open_zarr(reference)
     assert np.array_equal(plain["status"].values, ds["status"].values)
+
+
+def test_shard_timings_are_kept_per_shard_and_summarised(reference, tmp_path):
+    from click.testing import CliRunner
+
+    from warp_ep.sweep.cli import main, timing_line
+    from warp_ep.sweep.store import shard_seconds
+
+    seconds = shard_seconds(reference)
+    assert seconds.shape == (9,) and np.isfinite(seconds).all() and (seconds > 0).all()
+    assert "shard_seconds" not in open_sweep(reference).variables  # per shard, not per instance
+    line = timing_line(reference, 12.5)
+    assert line.startswith("wall time 12.5 s; 9 shards timed") and f"{seconds.sum():.1f}" in line
+    # a store from before shard timings (no shard_seconds array) still resumes and reads NaN
+    FAIL_ON.clear()
+    FAIL_ON.add(2.0)
+    spec = FLAKY | {"axes": {"x": {"values": [1.0, 2.0]}, "n": {"values": [1, 2, 3, 4, 5]}},
+                    "run": {"shard_size": 5}}
+    old = tmp_path / "old.zarr"
+    with pytest.raises(SweepError):
+        run_sweep(spec, old, workers=1, progress=False)
+    FAIL_ON.clear()
+    from warp_ep.sweep.store import _quiet
+
+    with _quiet():
+        g = zarr.open_group(str(old), mode="r+")
+        del g["shard_seconds"]
+        zarr.consolidate_metadata(str(old))
+    run_sweep(spec, old, workers=1, resume=True, progress=False)
+    assert open_sweep(old).attrs["complete"]
+    assert np.isnan(shard_seconds(old)).all()
+    assert "no shard timings" in timing_line(old, 1.0)
+    # the CLI prints the line after a run
+    spec_file = tmp_path / "small.toml"
+    spec_file.write_text(SLOW.replace("dt = 2e-5", "dt = 1e-3"))
+    res = CliRunner().invoke(main, [str(spec_file), "--out", str(tmp_path / "cli.zarr"),
+                                    "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "20 shards timed" in res.output
 
 
 def test_refuses_existing_and_resume_rules(reference, tmp_path, capsys):

@@ -19,6 +19,7 @@ rm -rf $store /tmp/warmup.zarr
 python3 -m warp_ep.cli sweep sweeps/humanoid_reach_small.toml --out /tmp/warmup.zarr --device cuda --quiet >/dev/null 2>&1
 start=$(date +%s.%N)
 python3 -m warp_ep.cli sweep $spec --out $store --device cuda --workers ${1:-1} --quiet 2> $OUT/sweep_err.txt | tail -2
+grep "shards timed" $OUT/sweep_err.txt
 end=$(date +%s.%N)
 echo "sweep wall time (workers ${1:-1}, shard ${SHARD:-65536}): $(python3 -c "print(round($end - $start, 1))") s" | tee -a $OUT/time.txt
 tail -3 $OUT/sweep_err.txt

@@ -10,10 +10,26 @@ with --resume), 2 the spec or the arguments are invalid (nothing was started).
 from __future__ import annotations
 
 import sys
+import time
 
 import click
 
 from ..errors import InputError
+
+
+def timing_line(path, wall_s: float) -> str:
+    """One line on where a sweep's time went: this run's wall time against the shards' task
+    times (summed over the workers; the rest is start-up, store writes and waiting)."""
+    import numpy as np
+
+    from .store import shard_seconds
+
+    seconds = shard_seconds(path)
+    timed = seconds[np.isfinite(seconds)]
+    if timed.size == 0:
+        return f"wall time {wall_s:.1f} s (no shard timings in this store)"
+    return (f"wall time {wall_s:.1f} s; {timed.size} shards timed: task time sum "
+            f"{timed.sum():.1f} s, median {np.median(timed):.2f} s, max {timed.max():.2f} s")
 
 
 @click.command(name="sweep")
@@ -44,8 +60,10 @@ def main(spec, out, resume, workers, device, scheduler, quiet, dry_run):
                        f"{dict(zip(d.dims, d.shape))}, {-(-d.n_instances // size)} shards of "
                        f"{size}")
             return
+        start = time.perf_counter()
         path = run_sweep(parsed, out, device=device, workers=workers, scheduler=scheduler,
                          resume=resume, progress=not quiet)
+        click.echo(timing_line(path, time.perf_counter() - start), err=True)
     except InputError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)

@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import re
 import sys
+import time
 import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -31,10 +32,14 @@ from .store import SweepError
 from .tasks import Task, get_task
 
 
-def run_shard(task: Task, params: dict, device: str, seed: int) -> dict:
-    """Run one shard (in a worker). Module-level so it pickles by reference."""
+def run_shard(task: Task, params: dict, device: str, seed: int) -> tuple[dict, float]:
+    """Run one shard (in a worker); returns its outputs and the task's wall time in seconds
+    (stored as ``shard_seconds``). Module-level so it pickles by reference."""
+    start = time.perf_counter()
     res = task.run(params, device=device, seed=seed)
-    return {k: np.asarray(v) for k, v in res.items()} if isinstance(res, Mapping) else res
+    seconds = time.perf_counter() - start
+    res = {k: np.asarray(v) for k, v in res.items()} if isinstance(res, Mapping) else res
+    return res, seconds
 
 
 def as_spec(spec_or_path) -> Spec:
@@ -179,9 +184,10 @@ def _bar(spec: Spec, total: int, initial: int, progress: bool):
 
 
 def _execute(task, jobs, device, writer, workers, scheduler, retries, bar):
-    def finish(job, res):
+    def finish(job, result):
         k, a, b = job[:3]
-        writer.write(k, a, b, _checked(task, res, b - a, f"shard {k}"))
+        res, seconds = result
+        writer.write(k, a, b, _checked(task, res, b - a, f"shard {k}"), seconds)
         bar.update(b - a)
 
     try:

@@ -18,6 +18,8 @@ Layout (dimension ``instance`` of length N, ``shard`` of length S = ceil(N / sha
     STORE/status/          int8 (instance,)             fill -1 = not run yet
     STORE/shard_seed/      int64 (shard,)               the task seed of each shard
     STORE/shard_done/      uint8 (shard,), chunks of 1  fill 0; 1 = the shard is written
+    STORE/shard_seconds/   float64 (shard,), chunks of 1  wall time of the shard's task run in
+                                                        its worker, s; fill NaN (not run yet)
 
 Every (instance, ...) array is chunked by shard_size, so shard k owns exactly chunk k of each
 array. Correctness argument:
@@ -100,6 +102,9 @@ def _versions() -> dict:
 
 def _jsonable(a: np.ndarray):
     return a.tolist()
+
+
+SHARD_VARS = ("shard_done", "shard_seed", "shard_seconds")  # per shard, not per instance
 
 
 def fill_value(dtype: np.dtype):
@@ -186,6 +191,10 @@ def create(path, spec, task, design, params, index, *, device: str, shard_size: 
     data["shard_done"] = ("shard", da.zeros(n_shards, dtype=np.uint8, chunks=max(n_shards, 1)),
                           {"description": "1 once the shard's outputs are all written"})
     enc["shard_done"] = {"chunks": (1,), "fill_value": 0}
+    data["shard_seconds"] = ("shard", da.full(n_shards, np.nan, dtype=np.float64,
+                                              chunks=max(n_shards, 1)),
+                             {"description": "wall time of the shard's task run in its worker, s"})
+    enc["shard_seconds"] = {"chunks": (1,), "fill_value": np.nan}
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update({
         "warp_ep_sweep": FORMAT, "name": spec.name, "task": spec.task,
@@ -239,19 +248,37 @@ class Writer:
             self.group = zarr.open_group(str(path), mode="r+", zarr_format=3)
             self.arrays = {k: self.group[k] for k in outputs}
             self.done_array = self.group["shard_done"]
+            # stores made before shard timings existed have no shard_seconds; they still resume
+            self.seconds_array = (self.group["shard_seconds"] if "shard_seconds" in self.group
+                                  else None)
         self.dtypes = outputs
 
     def done(self) -> np.ndarray:
         return self.done_array[:] != 0
 
-    def write(self, k: int, start: int, stop: int, outputs: dict[str, np.ndarray]):
+    def write(self, k: int, start: int, stop: int, outputs: dict[str, np.ndarray],
+              seconds: float = float("nan")):
         for name, arr in self.arrays.items():
             arr[start:stop] = np.asarray(outputs[name], dtype=self.dtypes[name])
-        self.done_array[k] = 1
+        if self.seconds_array is not None:
+            self.seconds_array[k] = seconds
+        self.done_array[k] = 1  # last: the marker (module docstring, point 2)
 
 
 # --------------------------------------------------------------------------------------------
 # reading
+
+
+def shard_seconds(path) -> np.ndarray:
+    """Each shard's task wall time in its worker, s (NaN: not run yet, or a store from before
+    shard timings were kept). Where a sweep's time goes: compare their sum over the workers
+    with the sweep's wall time (the rest is start-up, the store writes and waiting)."""
+    import zarr
+
+    with _quiet():
+        group = zarr.open_group(str(path), mode="r", zarr_format=3)
+        n = read_attrs(path)["n_shards"]
+        return group["shard_seconds"][...] if "shard_seconds" in group else np.full(n, np.nan)
 
 
 def _open(path):
@@ -281,7 +308,7 @@ def open_sweep(path, *, grid: bool = False):
     attrs = dict(raw.attrs)
     done = raw["shard_done"].values != 0
     complete = bool(done.all())
-    ds = raw.drop_vars(["shard_done", "shard_seed"])
+    ds = raw.drop_vars([v for v in SHARD_VARS if v in raw.variables])
     ds = ds.assign_coords({k: _loaded(ds[k]) for k in ds.coords})  # small; eager for selection
     if not complete:
         mask = xr.DataArray(np.repeat(done, attrs["shard_size"])[: attrs["n_instances"]],

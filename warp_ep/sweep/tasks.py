@@ -39,7 +39,8 @@ import numpy as np
 KINDS = ("float", "int", "str")
 STATUS_DOC = "int8: 0 running/ok, 1 settled, 2 diverged, 3 fallen (-1 in a store: not run yet)"
 #: names the store uses for its own variables; no task param or output may take them
-RESERVED = frozenset({"instance", "repetition", "sample", "shard", "shard_done", "shard_seed"})
+RESERVED = frozenset({"instance", "repetition", "sample", "shard", "shard_done", "shard_seed",
+                       "shard_seconds"})
 OUTPUT_DTYPES = ("float64", "float32", "int8", "int16", "int32", "int64")
 
 
