@@ -12,6 +12,8 @@ targets plans 100 postures, not 10^6 (the EP does not depend on K or B, paper §
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .sweep.tasks import STATUS_DOC, ParamSpec, Task, register_task
@@ -60,16 +62,24 @@ def plan_distinct_targets(model, targets: np.ndarray, device: str):
     return sched.ep_q[inverse, 0], sched.reachable[inverse], sched.residual[inverse]
 
 
+@functools.lru_cache(maxsize=1)
+def _humanoid():
+    """The model, built once per process: building it checks every spring's monotonicity
+    (~0.25 s), which a sweep worker would otherwise repeat for each shard."""
+    from .models import get_model
+
+    return get_model("humanoid")
+
+
 def run_humanoid_reach_task(params: dict, *, device: str = "cpu", seed: int = 0):
     from .batch import Batch, simulate
-    from .models import get_model
     from .scores import reach_composite, score_reach
 
     N = len(params["K_scale"])
     out = {k: np.full(N, np.nan) for k in SCORE_OUTPUTS}
     out["hand_path"] = np.full((N, PATH_SAMPLES, 3), np.nan, dtype=np.float32)
     out["status"] = np.zeros(N, dtype=np.int8)
-    model = get_model("humanoid")
+    model = _humanoid()
     for idx in _groups(params, ("integrator", "duration", "dt")):
         dt = float(params["dt"][idx[0]])
         targets = np.asarray(params["target"][idx], dtype=float)
