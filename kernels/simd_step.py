@@ -12,11 +12,31 @@ the physics is elementwise. A group whose lanes have all stopped returns.
 """
 
 
+import os
 from types import SimpleNamespace
 
 import warp as wp
 
 from .step import DIVERGED, FALLEN, RUNNING
+
+
+#: registers per thread allowed to the one-lane time step on CUDA (0: the compiler's choice).
+#: ``WARP_EP_CUDA_MAX_REGISTERS`` overrides it when the kernels are first built.
+CUDA_MAX_REGISTERS = 0
+
+
+def cuda_register_cap() -> int:
+    """The register cap of the one-lane time step: ``WARP_EP_CUDA_MAX_REGISTERS`` if set, else
+    :data:`CUDA_MAX_REGISTERS`. Fewer registers per thread let more warps share an SM (an
+    H100 SM has 65536 registers: 2 blocks of 256 threads at <= 128 each, 1 above), at the
+    price of spills to local memory where the kernel needs more."""
+    value = os.environ.get("WARP_EP_CUDA_MAX_REGISTERS")
+    if value is None:
+        return CUDA_MAX_REGISTERS
+    if not value.isdigit() or not (int(value) == 0 or 32 <= int(value) <= 255):
+        raise ValueError(f"WARP_EP_CUDA_MAX_REGISTERS={value!r}: must be 0 (no cap) or an "
+                         "integer from 32 to 255")
+    return int(value)
 
 
 def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace):
@@ -31,6 +51,14 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
 
     def kernel(f):
         return wp.kernel(f, enable_backward=False, module=simd.module)
+
+    def time_step_kernel(f):
+        """The time-stepping kernel; at one lane per thread (CUDA) with the register cap of
+        :func:`cuda_register_cap` (ignored on the CPU)."""
+        cap = cuda_register_cap() if W == 1 else 0
+        if cap == 0:
+            return kernel(f)
+        return wp.kernel(f, enable_backward=False, module=simd.module, cuda_max_registers=cap)
 
     @wp.func
     def keep_stopped(new: lane, old: lane, running: ilane):
@@ -261,7 +289,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
             gait.remember_kinematics(m, p.gait, g, s)
 
-    @kernel
+    @time_step_kernel
     def simulate(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, r: LaneRecorder,
                  s: LaneScratch, num_steps: int):
         g = wp.tid()

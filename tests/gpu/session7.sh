@@ -4,6 +4,8 @@
 #   bash tests/gpu/session7.sh main    (~530 s) the MuJoCo Warp ratio (65536 x 1000, same
 #        process), the lane kernel's own rate and its registers (131072 x 4000), the 10^6-reach
 #        sweep with 8 workers (with per-shard task times), every CUDA test;
+#   bash tests/gpu/session7.sh caps    (~550 s) the one-lane kernel's rate at register caps 0
+#        (none), 128, 168, 96, then the MuJoCo Warp ratio and the CUDA tests at the best cap;
 #   bash tests/gpu/session7.sh more    (~500 s) ab against .gpu/old (9cf8f80; it also times
 #        WARP_EP_CHAIN_HANDOVER=0), the memory-pool probe, ncu's bytes, one 65536 shard's
 #        profile, the sweep with 16 workers.
@@ -14,7 +16,30 @@ export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/null 2>&1 || true
 log=$OUT/log.txt
 step() { echo "== $(date +%T) $*" | tee -a $log; }
+# cubins compiled here ahead of time (tests/gpu/aot_compile.py), carried in .gpu/cache
+if [ -d .gpu/cache/1.19.0 ]; then mkdir -p ~/.cache/warp && cp -rn .gpu/cache/1.19.0 ~/.cache/warp/; fi
 case "${1:-main}" in
+caps)
+    # the one-lane time step's register cap (kernels/simd_step.py): the kernel's own rate at
+    # each cap, then the MuJoCo Warp ratio at the best one, then every CUDA test
+    best=0; best_rate=0
+    for cap in 0 128 168; do
+        step "register cap $cap: lane kernel's own rate, 131072 x 4000"
+        WARP_EP_CUDA_MAX_REGISTERS=$cap timeout 90 python3 tests/gpu/bench_lanes.py --model humanoid \
+            --model humanoid-walk --width 1 --batch 131072 --steps 4000 --repeats 1 --no-scalar \
+            2>>$OUT/err.txt | sed "s/^{/{\"register_cap\": $cap, /" | tee -a $OUT/bench.jsonl
+        rate=$(grep "\"register_cap\": $cap, \"model\": \"humanoid\"," $OUT/bench.jsonl | tail -1 \
+            | python3 -c "import json,sys; print(int(json.loads(sys.stdin.read())['instance_steps_per_s']))" 2>/dev/null || echo 0)
+        if [ "$rate" -gt "$best_rate" ]; then best=$cap; best_rate=$rate; fi
+    done
+    step "best register cap $best ($best_rate /s): bench vs MuJoCo Warp, humanoid 65536 x 1000"
+    WARP_EP_CUDA_MAX_REGISTERS=$best timeout 240 python3 -m warp_ep.cli bench --model humanoid \
+        --batch 65536 --steps 1000 --device cuda --kernel simd --vs-mujoco --repeats 2 \
+        2>>$OUT/err.txt | sed "s/^{/{\"register_cap\": $best, /" | tee -a $OUT/bench.jsonl
+    step "CUDA tests (register cap $best)"
+    WARP_EP_CUDA_MAX_REGISTERS=$best timeout 150 python3 -m pytest -o addopts="" -q -s -m cuda tests/ \
+        -p no:cacheprovider 2>&1 | tail -40 >> $log
+    tail -3 $log ;;
 main)
     step "bench vs MuJoCo Warp, humanoid 65536 x 1000"
     timeout 150 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
@@ -25,7 +50,7 @@ main)
     step "sweep 10^6 reaches, 8 workers"
     WARP_EP_CUDA_AUTO=simd timeout 120 bash tests/gpu/sweep_1m.sh 8 2>&1 | tee -a $log
     step "CUDA tests"
-    timeout 200 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 >> $log
+    timeout 200 python3 -m pytest -o addopts="" -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 >> $log
     tail -3 $log ;;
 more)
     bash tests/gpu/session6.sh ab >>$log 2>&1; cat $OUT/ab.jsonl >> $log; rm -f $OUT/ab.jsonl

@@ -1,0 +1,47 @@
+"""Compile the CUDA kernels of the lane fast path ahead of time, here, for an H100/H200 (sm_90),
+so that a GPU call spends its device time measuring rather than compiling (NVRTC takes ~45 s
+per lane module on one core; Warp's NVRTC needs no GPU and no driver).
+
+    python tests/gpu/aot_compile.py CACHE_DIR [--scalar]
+
+writes Warp's kernel cache layout under CACHE_DIR/<warp version>/; on the GPU machine copy it
+into ~/.cache/warp (or set WARP_CACHE_PATH=CACHE_DIR), and Warp loads the cubins instead of
+compiling, as long as the module hashes match (same sources, same options). The register cap
+of the one-lane time step (WARP_EP_CUDA_MAX_REGISTERS, kernels/simd_step.py) is part of the
+hash: run once per cap to be timed. --scalar also compiles the scalar (one instance per
+thread) kernels, for the CUDA tests.
+"""
+
+import argparse
+import time
+
+import warp as wp
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("cache_dir")
+    ap.add_argument("--scalar", action="store_true")
+    args = ap.parse_args()
+    wp.config.kernel_cache_dir = args.cache_dir
+    wp.config.quiet = True
+    wp.init()
+    from warp_ep.kernels import get_kernels, get_simd_kernels
+    from warp_ep.kernels.simd_step import cuda_register_cap
+
+    from warp._src.context import user_modules  # not public API; a tool, not the package
+
+    get_simd_kernels(1)  # builds (registers) the modules named below
+    get_kernels("float32")
+
+    names = ["warp_ep_simd1", "warp_ep_simd1_frames", "warp_ep_statics_float32",
+             "warp_ep_planning_float32"] + (["warp_ep_step_float32"] if args.scalar else [])
+    for name in names:
+        start = time.perf_counter()
+        paths = wp.compile_aot_module(user_modules[name], arch=90, use_ptx=False)
+        print(f"{name} (register cap {cuda_register_cap()}): {paths[0].parent.name}, "
+              f"{time.perf_counter() - start:.0f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
