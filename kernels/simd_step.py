@@ -21,8 +21,10 @@ from .step import DIVERGED, FALLEN, RUNNING
 
 
 #: registers per thread allowed to the one-lane time step on CUDA (0: the compiler's choice).
-#: ``WARP_EP_CUDA_MAX_REGISTERS`` overrides it when the kernels are first built.
-CUDA_MAX_REGISTERS = 0
+#: ``WARP_EP_CUDA_MAX_REGISTERS`` overrides it when the kernels are first built. Measured on an
+#: H100 (docs/performance.md, "Session 7"), humanoid / walker at 131072 x 4000 steps, M/s:
+#: no cap (197 registers) 95.8 / 76.7; 168: 91.5 / 73.5; 128 (248 B spilled) 102.9 / 72.7.
+CUDA_MAX_REGISTERS = 128
 
 
 def cuda_register_cap() -> int:
@@ -34,8 +36,10 @@ def cuda_register_cap() -> int:
     if value is None:
         return CUDA_MAX_REGISTERS
     if not value.isdigit() or not (int(value) == 0 or 32 <= int(value) <= 255):
-        raise ValueError(f"WARP_EP_CUDA_MAX_REGISTERS={value!r}: must be 0 (no cap) or an "
-                         "integer from 32 to 255")
+        from warp_ep.errors import InputError  # kernels/ is installed as warp_ep.kernels
+
+        raise InputError("WARP_EP_CUDA_MAX_REGISTERS", value,
+                         "must be 0 (no cap) or an integer from 32 to 255")
     return int(value)
 
 

@@ -315,6 +315,22 @@ def test_chain_handover_off_gives_the_same_accelerations(monkeypatch):
         _chain_child(HUMANOID, "cpu")
 
 
+def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch):
+    """The one-lane time step's register cap on CUDA (measured best: 128 on an H100); the
+    variable overrides it, and a bad value is refused by name before any kernel is built."""
+    from warp_ep.kernels import simd_step
+
+    monkeypatch.delenv("WARP_EP_CUDA_MAX_REGISTERS", raising=False)
+    assert simd_step.cuda_register_cap() == simd_step.CUDA_MAX_REGISTERS == 128
+    for value, cap in (("0", 0), ("96", 96), ("255", 255)):
+        monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", value)
+        assert simd_step.cuda_register_cap() == cap
+    for bad in ("-1", "16", "256", "lots", ""):
+        monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", bad)
+        with pytest.raises(InputError, match="WARP_EP_CUDA_MAX_REGISTERS"):
+            simd_step.cuda_register_cap()
+
+
 def test_cost_model_counts_the_chain_links_the_kernel_hands_over():
     """tests/perf/cost_model.py counts the hand-over's savings from the topology on its own
     (docs/performance.md quotes it); it must name the same links as warp_ep.simd._chain_child,
