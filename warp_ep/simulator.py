@@ -5,6 +5,7 @@ Nothing here knows about tasks; :mod:`warp_ep.batch` and :mod:`warp_ep.plan` cal
 
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 from functools import lru_cache
 
@@ -20,9 +21,12 @@ PRECISIONS = ("float32", "float64")
 def _warp():
     import warp as wp
 
-    # no start-up banner and no per-module load lines (warnings and errors still show)
-    wp.config.quiet = True
-    wp.config.log_level = wp.LOG_WARNING
+    # no start-up banner and no per-module load lines (warnings and errors still show);
+    # WARP_EP_WARP_VERBOSE=1 keeps them, e.g. to see whether a GPU run compiled its modules
+    # or loaded them from the kernel cache ("(cached)" / "(compiled)")
+    if os.environ.get("WARP_EP_WARP_VERBOSE", "0") != "1":
+        wp.config.quiet = True
+        wp.config.log_level = wp.LOG_WARNING
     wp.init()
     return wp
 

@@ -2,14 +2,16 @@
 so that a GPU call spends its device time measuring rather than compiling (NVRTC takes ~45 s
 per lane module on one core; Warp's NVRTC needs no GPU and no driver).
 
-    python tests/gpu/aot_compile.py CACHE_DIR [--scalar]
+    python tests/gpu/aot_compile.py CACHE_DIR [--scalar] [--block-dim N]
 
 writes Warp's kernel cache layout under CACHE_DIR/<warp version>/; on the GPU machine copy it
 into ~/.cache/warp (or set WARP_CACHE_PATH=CACHE_DIR), and Warp loads the cubins instead of
 compiling, as long as the module hashes match (same sources, same options). The register cap
 of the one-lane time step (WARP_EP_CUDA_MAX_REGISTERS, kernels/simd_step.py) is part of the
-hash: run once per cap to be timed. --scalar also compiles the scalar (one instance per
-thread) kernels, for the CUDA tests.
+hash: run once per cap to be timed. So is the block size (Warp compiles a module per block
+size): --block-dim N for launches with N threads per block (bench_lanes.py --block-dim N; the
+default is Warp's 256). --scalar also compiles the scalar (one instance per thread) kernels,
+for the CUDA tests.
 """
 
 import argparse
@@ -22,6 +24,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("cache_dir")
     ap.add_argument("--scalar", action="store_true")
+    ap.add_argument("--block-dim", type=int, default=256)
     args = ap.parse_args()
     wp.config.kernel_cache_dir = args.cache_dir
     wp.config.quiet = True
@@ -37,10 +40,17 @@ def main():
     names = ["warp_ep_simd1", "warp_ep_simd1_frames", "warp_ep_statics_float32",
              "warp_ep_planning_float32"] + (["warp_ep_step_float32"] if args.scalar else [])
     for name in names:
+        module = user_modules[name]
+        module.options["block_dim"] = args.block_dim
+        module.mark_modified()
         start = time.perf_counter()
-        paths = wp.compile_aot_module(user_modules[name], arch=90, use_ptx=False)
-        print(f"{name} (register cap {cuda_register_cap()}): {paths[0].parent.name}, "
-              f"{time.perf_counter() - start:.0f} s", flush=True)
+        paths = wp.compile_aot_module(module, arch=90, use_ptx=False)
+        # the name a launch with this block size looks for in the cache
+        expected = module.get_module_identifier(block_dim=args.block_dim)
+        if paths[0].parent.name != expected:
+            raise SystemExit(f"{name}: compiled {paths[0].parent.name}, a launch looks for {expected}")
+        print(f"{name} (register cap {cuda_register_cap()}, block {args.block_dim}): "
+              f"{expected}, {time.perf_counter() - start:.0f} s", flush=True)
 
 
 if __name__ == "__main__":
