@@ -299,6 +299,42 @@ def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, mo
         assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field
 
 
+@pytest.mark.parametrize("width,layout", [(8, "instance-major"), (1, "body-major")])
+def test_lane_kernels_never_read_scratch_they_did_not_write(width, layout, monkeypatch):
+    """The lane scratch is left as allocated (simd.SCRATCH_FILL None: zeroing 0.7 GB at 65536
+    humanoids took 0.34 s). Filled with NaN instead, every read of a value not written earlier
+    in the same step would show: trajectories (humanoid, arm3 with muscle and with joint
+    springs, the walker on the ground) and accelerations must be those of zeroed scratch, bit for
+    bit, at the CPU's width and at the GPU's (one lane, group axis innermost)."""
+    import warp_ep.simd as simd_module
+    from warp_ep.simulator import forced_layout
+
+    monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", width)
+    arm_joint = Batch.build(ARM, bench_batch(ARM, 11, seed=2).ep_q, stiffness=10.0,
+                            damping=1.0, spring_mode="joint", rest_mode="kinematic")
+    cases = [(bench_batch(HUMANOID, 11, seed=2), None), (bench_batch(ARM, 11, seed=2), None),
+             (arm_joint, None), (bench_batch(get_model("humanoid-walk"), 11, seed=2), Ground())]
+    with forced_layout(layout):
+        for batch, ground in cases:
+            model, spring_mode = batch.model, batch.spring_mode
+            q, qd, rest, K, B = random_states(model, 9, seed=4)
+            runs, accelerations = [], []
+            for fill in (0.0, float("nan")):
+                monkeypatch.setattr(simd_module, "SCRATCH_FILL", fill)
+                runs.append(simulate(batch, duration=0.25, record_every=25, kernel="simd",
+                                     ground=ground))
+                accelerations.append(forward_dynamics_simd(model, q, qd, rest, K, B,
+                                                           spring_mode=spring_mode,
+                                                           width=width))
+            zeroed, nan_filled = runs
+            assert (zeroed.status != DIVERGED).all(), (model.name, spring_mode)
+            for field in ("q", "qd", "hand", "energy", "status", "contact_force"):
+                assert np.array_equal(getattr(nan_filled, field), getattr(zeroed, field),
+                                      equal_nan=True), (model.name, spring_mode, field)
+            assert np.isfinite(accelerations[0]).all()
+            assert np.array_equal(accelerations[1], accelerations[0]), (model.name, spring_mode)
+
+
 def test_chain_handover_off_gives_the_same_accelerations(monkeypatch):
     """WARP_EP_CHAIN_HANDOVER=0 (for timing the hand-over on a GPU without another kernel)
     passes every value through scratch: the same accelerations bit for bit; a bad value is

@@ -153,8 +153,10 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     x = S_.LaneState()
     x.q, x.qd = lanes(batch.q_initial), lanes(batch.qd_initial)
-    x.rest, x.ramp_from = lanes(rest0), lanes(rest0)
-    x.ramp_to, x.target_q = lanes(rest0), lanes(batch.q_initial)
+    x.rest = lanes(rest0)
+    # the same values again: copied on the device rather than converted and uploaded again
+    x.ramp_from, x.ramp_to = sim.instance_copy(x.rest, device), sim.instance_copy(x.rest, device)
+    x.target_q = sim.instance_copy(x.q, device)
     x.ramp_len = lanes(np.ones(N))
     zeros_i = np.zeros(N, np.int32)
     x.ep_index, x.ramp_step = lanes(zeros_i, L.ilane, np.int32), lanes(zeros_i, L.ilane, np.int32)
@@ -363,9 +365,17 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
     return from_lanes(sim.to_numpy(s.qdd), M)
 
 
+#: what the lane scratch holds when a call starts: None leaves it as allocated (every pass
+#: writes what a later one reads within the same step, so nothing is read before it is
+#: written); the tests fill it with NaN to hold the kernels to that
+#: (tests/test_simd.py::test_lane_kernels_never_read_scratch_they_did_not_write)
+SCRATCH_FILL: float | None = None
+
+
 def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
     """The LaneScratch of ``groups`` groups: [group, body, component] lanes for 3-vectors (3),
-    rotations (9) and inertias (21), [group, body] lanes for single numbers."""
+    rotations (9) and inertias (21), [group, body] lanes for single numbers. Not zeroed (see
+    SCRATCH_FILL): at 65536 humanoids it is 0.7 GB, whose zeroing took 0.34 s on the CPU."""
     L = K.lanes
     s = K.simd.LaneScratch()
     components = {"rot": 9, "art_inertia": 21, "d_inv": 0, "u": 0, "tau": 0, "qdd": 0}
@@ -374,5 +384,5 @@ def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
                  "acc_v", "f_n", "f_f", "tau", "qdd"):
         k = components.get(name, 3)
         shape = (groups, n, k) if k else (groups, n)
-        setattr(s, name, sim.instance_zeros(shape, L.lane, device))
+        setattr(s, name, sim.instance_empty(shape, L.lane, device, fill=SCRATCH_FILL))
     return s

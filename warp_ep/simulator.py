@@ -128,6 +128,27 @@ def instance_zeros(shape: tuple, dtype, device: str, fill=None):
     return _instance_view(base, len(shape)) if body_major else base
 
 
+def instance_empty(shape: tuple, dtype, device: str, fill=None):
+    """As :func:`instance_zeros`, but left as allocated (not zeroed) unless ``fill`` is given:
+    for scratch that the kernels write before they read it."""
+    if fill is not None:
+        return instance_zeros(shape, dtype, device, fill=fill)
+    wp = warp()
+    shape = tuple(int(k) for k in shape)
+    body_major = len(shape) > 1 and layout_for(device) == "body-major"
+    alloc = (*shape[1:], shape[0]) if body_major else shape
+    base = wp.empty(alloc, dtype=dtype, device=device)
+    return _instance_view(base, len(shape)) if body_major else base
+
+
+def instance_copy(array, device: str):
+    """A copy, made on ``device``, of a per-instance array from :func:`instance_array` or
+    :func:`instance_zeros`, in the same layout (no second upload from the host)."""
+    out = instance_empty(tuple(array.shape), array.dtype, device)
+    warp().copy(out, array)
+    return out
+
+
 def instance_array(values, dtype, device: str):
     """NumPy (instance, ..., [components of dtype]) -> a per-instance Warp array in the device's
     layout (a copy)."""
