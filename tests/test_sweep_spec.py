@@ -98,7 +98,7 @@ def malformed(draw):
         path, field = draw(st.sampled_from([
             (("seed",), "seed"), (("repetitions",), "repetitions"),
             (("run", "shard_size"), "run.shard_size"), (("axes", "T", "lhs", "n"), "axes.T.lhs.n"),
-            (("axes", "K", "log", 2), "axes.K.log[2]")]))
+            (("axes", "K", "log", 2), "axes.K.log[2]"), (("run", "workers"), "run.workers")]))
         return _set(BASE, path, draw(not_int)), field
     if kind == 2:  # wrong float types / non-finite
         path, field = draw(st.sampled_from([
@@ -147,6 +147,18 @@ def malformed(draw):
 def test_base_spec_is_valid():
     spec = parse_spec(BASE)
     assert spec.n_instances == 3 * 2 * 4
+
+
+def test_run_workers_is_kept_checked_and_not_part_of_the_key():
+    """[run] workers: the local pool when --workers is not given; it never changes the
+    results, so two specs that differ only in it are the same sweep (resumable)."""
+    spec = parse_spec(_set(BASE, ("run", "workers"), 3))
+    assert spec.workers == 3 and parse_spec(BASE).workers is None
+    assert spec.key() == parse_spec(BASE).key()
+    assert parse_spec(tomllib.loads(spec.to_toml())).workers == 3
+    for bad in (0, -2, 2000):
+        with pytest.raises(InputError, match=r"run\.workers"):
+            parse_spec(_set(BASE, ("run", "workers"), bad))
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

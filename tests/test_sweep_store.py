@@ -119,6 +119,29 @@ def test_store_contents(reference):
     assert np.array_equal(plain["status"].values, ds["status"].values)
 
 
+def test_the_specs_run_workers_size_the_local_pool(reference, tmp_path, monkeypatch):
+    """Without workers=, the spec's [run] workers sets the pool (the same store as one
+    process); an explicit workers= wins."""
+    from warp_ep.sweep import runner
+
+    sizes = []
+    pool = runner._run_pool
+
+    def spy(task, jobs, device, n_workers, retries, finish):
+        sizes.append(n_workers)
+        return pool(task, jobs, device, n_workers, retries, finish)
+
+    monkeypatch.setattr(runner, "_run_pool", spy)
+    spec = SMALL | {"run": {"shard_size": 7, "workers": 2}}
+    out = run_sweep(spec, tmp_path / "spec_workers.zarr", progress=False)
+    assert sizes == [2]
+    ref, got = open_sweep(reference), open_sweep(out)
+    for name in ref.data_vars:
+        assert np.array_equal(got[name].values, ref[name].values, equal_nan=True), name
+    run_sweep(spec, tmp_path / "explicit.zarr", workers=1, progress=False)
+    assert sizes == [2]  # one worker: no pool
+
+
 def test_shard_timings_are_kept_per_shard_and_summarised(reference, tmp_path):
     from click.testing import CliRunner
 

@@ -37,7 +37,9 @@ def timing_line(path, wall_s: float) -> str:
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False),
               help="the sweep's store directory (a Zarr group)")
 @click.option("--resume", is_flag=True, help="continue an existing store (same spec)")
-@click.option("--workers", type=int, default=None, help="local processes (default: one per core)")
+@click.option("--workers", type=int, default=None,
+              help="local processes (default: the spec's [run] workers, else one per core on the "
+                   "CPU, 1 on CUDA)")
 @click.option("--device", default="cpu", show_default=True, help="cpu, cuda or cuda:N")
 @click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
 @click.option("--quiet", is_flag=True, help="no progress bar")

@@ -114,14 +114,16 @@ def run_sweep(spec_or_path, out_dir, *, device: str = "cpu", workers: int | None
               scheduler=None, resume: bool = False, progress: bool = True) -> Path:
     """Run (or, with ``resume=True``, continue) a sweep into the store ``out_dir``; returns its
     path. ``scheduler``: a Dask scheduler address, a ``distributed.Client`` or a cluster object;
-    else a local pool of ``workers`` processes (default ``os.cpu_count()`` on the CPU, 1 on CUDA;
-    with one worker, or
+    else a local pool of ``workers`` processes (default: the spec's ``[run] workers``, else
+    ``os.cpu_count()`` on the CPU and 1 on CUDA; with one worker, or
     one shard left, shards run in this process). ``progress``: a tqdm bar on stderr (instances,
     rate, ETA). ``device`` is passed to the task ("cpu", "cuda", "cuda:N"). An existing store is
     never overwritten: without ``resume`` it is refused; with it, the spec, the shard size and
     the device kind must match the stored ones, and only unfinished shards run."""
     spec = as_spec(spec_or_path)
     device = _check_device(device)
+    if workers is None and scheduler is None:
+        workers = spec.workers  # the spec's [run] workers, if it names them
     if workers is not None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise InputError("workers", workers, "must be an integer >= 1")

@@ -24,6 +24,8 @@ Format (every key but ``task`` optional)::
     memory_limit = "8 GiB"   # int bytes or "<number> [KMGT][i]B"; instances x the task's
                              # bytes_per_instance must not exceed it (default 8 GiB)
     retries = 3              # reruns of a failed shard (Dask retries / rebuilt local pool)
+    workers = 8              # local processes when --workers is not given (default: one per
+                             # core on the CPU, 1 on CUDA); never changes the results
 
 Design. ``values``/``linear``/``log`` axes are *grid* axes, combined as an outer product in the
 order they appear in the file (the last varies fastest). ``random``/``lhs`` axes are *sampled*
@@ -61,7 +63,7 @@ GRID_METHODS = ("values", "linear", "log")
 SAMPLE_METHODS = ("random", "lhs")
 METHODS = GRID_METHODS + SAMPLE_METHODS
 TOP_KEYS = ("name", "task", "description", "seed", "repetitions", "fixed", "axes", "run")
-RUN_KEYS = ("shard_size", "memory_limit", "retries")
+RUN_KEYS = ("shard_size", "memory_limit", "retries", "workers")
 SAMPLE_KEYS = ("low", "high", "n", "log")
 DEFAULT_MEMORY_LIMIT = 8 * 2**30
 MAX_INSTANCES = 2**40
@@ -108,6 +110,7 @@ class Spec:
     shard_size: int | None = None
     memory_limit: int = DEFAULT_MEMORY_LIMIT
     retries: int = 3
+    workers: int | None = None
     source: str = field(default="", compare=False, repr=False)  # the TOML text, if any
 
     @property
@@ -136,6 +139,8 @@ class Spec:
         run = {"memory_limit": self.memory_limit, "retries": self.retries}
         if self.shard_size is not None:
             run["shard_size"] = self.shard_size
+        if self.workers is not None:
+            run["workers"] = self.workers
         return {
             "name": self.name, "task": self.task, "description": self.description,
             "seed": self.seed, "repetitions": self.repetitions,
@@ -146,7 +151,7 @@ class Spec:
 
     def key(self) -> str:
         """Canonical JSON of everything that determines the results (not memory_limit, retries,
-        shard_size: the store's layout checks the latter). Equal keys <=> equal sweeps."""
+        workers, shard_size: the store's layout checks the latter). Equal keys <=> equal sweeps."""
         d = self.to_dict()
         d["axes"] = [[k, v] for k, v in d["axes"].items()]  # axis order matters
         del d["run"]
@@ -222,10 +227,12 @@ def parse_spec(data: Mapping, *, source: str | None = None, default_name: str | 
     shard_size = _int(run["shard_size"], "run.shard_size", 1) if "shard_size" in run else None
     retries = _int(run.get("retries", 3), "run.retries", 0, 100)
     memory_limit = _bytes(run.get("memory_limit", DEFAULT_MEMORY_LIMIT), "run.memory_limit")
+    workers = _int(run["workers"], "run.workers", 1, 1024) if "workers" in run else None
 
     spec = Spec(task=task_name, name=name, seed=seed, repetitions=repetitions,
                 description=description, fixed=tuple(fixed), axes=tuple(axes),
-                shard_size=shard_size, memory_limit=memory_limit, retries=retries, source="")
+                shard_size=shard_size, memory_limit=memory_limit, retries=retries,
+                workers=workers, source="")
     n = spec.n_instances
     need = n * task.bytes_per_instance
     if n > MAX_INSTANCES or need > memory_limit:
