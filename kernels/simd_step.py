@@ -20,21 +20,23 @@ import warp as wp
 from .step import DIVERGED, FALLEN, RUNNING
 
 
-#: registers per thread allowed to the one-lane time step on CUDA (0: the compiler's choice).
-#: ``WARP_EP_CUDA_MAX_REGISTERS`` overrides it when the kernels are first built. Measured on an
-#: H100 (docs/performance.md, "Session 7"), humanoid / walker at 131072 x 4000 steps, M/s:
-#: no cap (197 registers) 95.8 / 76.7; 168: 91.5 / 73.5; 128 (248 B spilled) 102.9 / 72.7.
+#: registers per thread allowed to the one-lane time step on CUDA (0: the compiler's choice),
+#: for models without and with ground contact. Fewer registers let more warps share an SM (an
+#: H100 SM has 65536: 2 blocks of 256 threads at <= 128 each, 1 above) at the price of spills.
+#: Measured on an H100 (docs/performance.md, "Session 7"), humanoid / walker at 131072 x 4000
+#: steps, M/s: no cap (197 registers) 95.8 / 76.7; 168: 91.5 / 73.5; 128 (248 B spilled)
+#: 102.9 / 72.7. The walker's contact pass gains more from the hand-over's registers than it
+#: loses in occupancy, so it keeps them (a time-step kernel of its own, module ``..._contacts``).
 CUDA_MAX_REGISTERS = 128
+CUDA_MAX_REGISTERS_CONTACTS = 0
 
 
-def cuda_register_cap() -> int:
-    """The register cap of the one-lane time step: ``WARP_EP_CUDA_MAX_REGISTERS`` if set, else
-    :data:`CUDA_MAX_REGISTERS`. Fewer registers per thread let more warps share an SM (an
-    H100 SM has 65536 registers: 2 blocks of 256 threads at <= 128 each, 1 above), at the
-    price of spills to local memory where the kernel needs more."""
+def cuda_register_cap(contacts: bool = False) -> int:
+    """The register cap of the one-lane time step: ``WARP_EP_CUDA_MAX_REGISTERS`` if set (for
+    both kinds of model), else :data:`CUDA_MAX_REGISTERS` / :data:`CUDA_MAX_REGISTERS_CONTACTS`."""
     value = os.environ.get("WARP_EP_CUDA_MAX_REGISTERS")
     if value is None:
-        return CUDA_MAX_REGISTERS
+        return CUDA_MAX_REGISTERS_CONTACTS if contacts else CUDA_MAX_REGISTERS
     if not value.isdigit() or not (int(value) == 0 or 32 <= int(value) <= 255):
         from warp_ep.errors import InputError  # kernels/ is installed as warp_ep.kernels
 
@@ -43,8 +45,13 @@ def cuda_register_cap() -> int:
     return int(value)
 
 
-def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace):
+def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace,
+                   contacts: bool = False):
+    """The lane time step's kernels in the module ``simd.module`` (``contacts``: its copy for
+    models with ground contact, ``simd.module + "_contacts"``, which differs only in the CUDA
+    register cap; the same kernels on the CPU)."""
     W = L.width
+    module = simd.module + ("_contacts" if contacts else "")
     f32 = wp.float32
     lane, ilane = L.lane, L.ilane
     ModelArrays = st.ModelArrays
@@ -54,15 +61,15 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     gait = simd.gait
 
     def kernel(f):
-        return wp.kernel(f, enable_backward=False, module=simd.module)
+        return wp.kernel(f, enable_backward=False, module=module)
 
     def time_step_kernel(f):
         """The time-stepping kernel; at one lane per thread (CUDA) with the register cap of
         :func:`cuda_register_cap` (ignored on the CPU)."""
-        cap = cuda_register_cap() if W == 1 else 0
+        cap = cuda_register_cap(contacts) if W == 1 else 0
         if cap == 0:
             return kernel(f)
-        return wp.kernel(f, enable_backward=False, module=simd.module, cuda_max_registers=cap)
+        return wp.kernel(f, enable_backward=False, module=module, cuda_max_registers=cap)
 
     @wp.func
     def keep_stopped(new: lane, old: lane, running: ilane):

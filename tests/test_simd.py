@@ -352,19 +352,46 @@ def test_chain_handover_off_gives_the_same_accelerations(monkeypatch):
 
 
 def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch):
-    """The one-lane time step's register cap on CUDA (measured best: 128 on an H100); the
-    variable overrides it, and a bad value is refused by name before any kernel is built."""
-    from warp_ep.kernels import simd_step
+    """The one-lane time step's register caps on CUDA (measured best on an H100: 128 without
+    contacts, none with); the variable overrides both, and a bad value is refused by name
+    before any kernel is built."""
+    from warp_ep.kernels import get_simd_kernels, simd_step
 
     monkeypatch.delenv("WARP_EP_CUDA_MAX_REGISTERS", raising=False)
     assert simd_step.cuda_register_cap() == simd_step.CUDA_MAX_REGISTERS == 128
+    assert simd_step.cuda_register_cap(contacts=True) == simd_step.CUDA_MAX_REGISTERS_CONTACTS == 0
+    K = get_simd_kernels(1)  # (built without the variable: the defaults)
+    assert K.step.simulate.options["cuda_max_registers"] == 128
+    assert "cuda_max_registers" not in K.step_contacts.simulate.options
+    assert K.step_contacts.simulate.module.name == K.step.simulate.module.name + "_contacts"
+    assert get_simd_kernels(8).step_contacts is get_simd_kernels(8).step  # the CPU: one module
     for value, cap in (("0", 0), ("96", 96), ("255", 255)):
         monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", value)
-        assert simd_step.cuda_register_cap() == cap
+        assert simd_step.cuda_register_cap() == simd_step.cuda_register_cap(True) == cap
     for bad in ("-1", "16", "256", "lots", ""):
         monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", bad)
         with pytest.raises(InputError, match="WARP_EP_CUDA_MAX_REGISTERS"):
             simd_step.cuda_register_cap()
+
+
+def test_the_contact_models_time_step_is_the_same_kernel(monkeypatch):
+    """On CUDA the walker takes the time step of the ``_contacts`` module (another register
+    cap, the same source); run here in the GPU's width and layout it gives the width-8 walk
+    bit for bit."""
+    import warp_ep.simd as simd_module
+    from warp_ep.kernels import get_simd_kernels
+    from warp_ep.simulator import forced_layout
+
+    batch = bench_batch(get_model("humanoid-walk"), 5, seed=5)
+    ref = simulate(batch, duration=0.3, record_every=30, kernel="simd", ground=Ground())
+    K = get_simd_kernels(1)
+    monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
+    monkeypatch.setattr(K, "step", K.step_contacts)  # what CUDA launches for this model
+    with forced_layout("body-major"):
+        other = simulate(batch, duration=0.3, record_every=30, kernel="simd", ground=Ground())
+    assert np.isfinite(ref.contact_force).any()
+    for field in ("q", "qd", "contact_force", "status", "ep_start_step"):
+        assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field
 
 
 def test_cost_model_counts_the_chain_links_the_kernel_hands_over():

@@ -185,12 +185,15 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     s = _lane_scratch(K, groups, n, device)
 
-    sim.launch(K.step.start, groups, [m, p, x, c, r, s], device)
+    # on CUDA the walker's time step keeps more registers (kernels/simd_step.py); the CPU
+    # keeps one compiled module (the two differ only in that)
+    step = K.step_contacts if ground is not None and device.startswith("cuda") else K.step
+    sim.launch(step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
     done = 0
     while done < steps:
         k = min(chunk, steps - done)
-        sim.launch(K.step.simulate, groups, [m, p, x, c, r, s, int(k)], device)
+        sim.launch(step.simulate, groups, [m, p, x, c, r, s, int(k)], device)
         done += k
         if on_launch is not None:
             on_launch(k)

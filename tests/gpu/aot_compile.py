@@ -37,8 +37,10 @@ def main():
     get_simd_kernels(1)  # builds (registers) the modules named below
     get_kernels("float32")
 
-    names = ["warp_ep_simd1", "warp_ep_simd1_frames", "warp_ep_statics_float32",
-             "warp_ep_planning_float32"] + (["warp_ep_step_float32"] if args.scalar else [])
+    names = ["warp_ep_simd1", "warp_ep_simd1_contacts", "warp_ep_simd1_frames",
+             "warp_ep_statics_float32", "warp_ep_planning_float32"]
+    names = [n for n in names if n in user_modules]  # (_contacts: only where its cap differs)
+    names += ["warp_ep_step_float32"] if args.scalar else []
     for name in names:
         module = user_modules[name]
         module.options["block_dim"] = args.block_dim
@@ -49,7 +51,8 @@ def main():
         expected = module.get_module_identifier(block_dim=args.block_dim)
         if paths[0].parent.name != expected:
             raise SystemExit(f"{name}: compiled {paths[0].parent.name}, a launch looks for {expected}")
-        print(f"{name} (register cap {cuda_register_cap()}, block {args.block_dim}): "
+        cap = cuda_register_cap(name.endswith("_contacts"))
+        print(f"{name} (register cap {cap}, block {args.block_dim}): "
               f"{expected}, {time.perf_counter() - start:.0f} s", flush=True)
 
 

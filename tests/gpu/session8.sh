@@ -8,10 +8,13 @@
 #        (tests/gpu/fixed_cost.py), then the lane kernel's own rate (humanoid and walker,
 #        131072 x 4000) at register cap / block size 128/256 (the default), 0/256, 80/256,
 #        64/256 and 96/128;
-#   bash tests/gpu/session8.sh second CAP BLOCK   (~450 s) at the best of them: the MuJoCo Warp
-#        ratio (65536 x 1000, same process), every CUDA test, the 10^6-reach sweep.
+#   bash tests/gpu/session8.sh second [CAP]   (~450 s) at the best of them (no CAP: the
+#        defaults per kind of model): the MuJoCo Warp ratio (65536 x 1000, same process), every
+#        CUDA test, the 10^6-reach sweep.
+# (WARP_EP_CUDA_MAX_REGISTERS sets the cap of both the fixed-base and the contact models' time
+# steps; without it they are 128 and none.)
 # The cubins of every variant are compiled here ahead of time, carried in .gpu/cache:
-#   python tests/gpu/aot_compile.py .gpu/cache --scalar
+#   python tests/gpu/aot_compile.py .gpu/cache --scalar      (the defaults, incl. _contacts)
 #   WARP_EP_CUDA_MAX_REGISTERS=0|80|64 python tests/gpu/aot_compile.py .gpu/cache
 #   WARP_EP_CUDA_MAX_REGISTERS=96 python tests/gpu/aot_compile.py .gpu/cache --block-dim 128
 # WARP_EP_WARP_VERBOSE=1 shows Warp's module loads: "(cached)" means the carried cubin was used.
@@ -39,16 +42,19 @@ first)
     done
     grep -c "(compiled)" $log $OUT/err.txt ;;
 second)
-    cap=${2:-128}; block=${3:-256}
+    # no CAP: the defaults per kind of model (kernels/simd_step.py: 128 without contacts, none
+    # with); a CAP sets WARP_EP_CUDA_MAX_REGISTERS for both
+    cap=${2:-}; block=${3:-256}
+    [ -n "$cap" ] && export WARP_EP_CUDA_MAX_REGISTERS=$cap
     [ "$block" = 256 ] || echo "note: warp-ep bench and the sweep launch with Warp's 256 threads per block" | tee -a $log
     step "register cap $cap: bench vs MuJoCo Warp, humanoid 65536 x 1000"
-    WARP_EP_CUDA_MAX_REGISTERS=$cap timeout 220 python3 -m warp_ep.cli bench --model humanoid \
+    timeout 220 python3 -m warp_ep.cli bench --model humanoid \
         --batch 65536 --steps 1000 --device cuda --kernel simd --vs-mujoco --repeats 2 \
-        2>>$OUT/err.txt | grep -v "^Module" | sed "s/^{/{\"register_cap\": $cap, /" | tee -a $OUT/bench.jsonl
+        2>>$OUT/err.txt | grep -v "^Module" | sed "s/^{/{\"register_cap\": \"${cap:-default}\", /" | tee -a $OUT/bench.jsonl
     step "CUDA tests (register cap $cap)"
-    WARP_EP_CUDA_MAX_REGISTERS=$cap timeout 130 python3 -m pytest -o addopts="" -q -m cuda tests/ \
+    timeout 130 python3 -m pytest -o addopts="" -q -m cuda tests/ \
         -p no:cacheprovider 2>&1 | grep -v "^Module" | tail -30 >> $log
     step "sweep 10^6 reaches, 8 workers (register cap $cap)"
-    WARP_EP_WARP_VERBOSE=0 WARP_EP_CUDA_MAX_REGISTERS=$cap WARP_EP_CUDA_AUTO=simd timeout 100 \
+    WARP_EP_WARP_VERBOSE=0 WARP_EP_CUDA_AUTO=simd timeout 100 \
         bash tests/gpu/sweep_1m.sh 8 2>&1 | tee -a $log ;;
 esac
