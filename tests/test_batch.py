@@ -97,6 +97,10 @@ def test_hold_rest_lengths_of_repeated_rows_are_those_of_each_row(precision):
     rest = rest_lengths(model, q, K, precision=precision)
     assert np.array_equal(rest, ref)
     assert len(np.unique(rest, axis=0)) == len(np.unique(np.concatenate([q, K], 1), axis=0))
+    # one row repeated (the initial posture of a batch): solved once on any device
+    same = rest_lengths(model, np.repeat(q[:1], 50, axis=0), np.repeat(K[:1], 50, axis=0),
+                        precision=precision)
+    assert same.shape == (50, model.n_springs) and np.array_equal(same, np.repeat(ref[:1], 50, 0))
 
 
 def test_kinematic_rest_lengths_sag_under_gravity_hold_does_not():

@@ -231,6 +231,12 @@ def rest_lengths(model: Model, q: np.ndarray, stiffness: np.ndarray, *, mode: st
         return sim.postures_kernel_call(model, "spring_lengths", q, device=device,
                                         precision=precision, out_shape=lambda r: (r, S))
     stiffness = np.broadcast_to(np.asarray(stiffness, dtype=float), (q.shape[0], S))
+    if q.shape[0] > 1 and (q == q[0]).all() and (stiffness == stiffness[0]).all():
+        # one row repeated (every instance starting from the same posture and stiffness): on
+        # any device, solve it once (rows are independent: the same bits)
+        one = rest_lengths(model, q[:1], stiffness[:1], mode=mode, spring_mode=spring_mode,
+                           device=device, precision=precision)
+        return np.repeat(one, q.shape[0], axis=0)
     inverse = None
     if device == "cpu" and q.shape[0] > 1:
         # on the CPU each row costs ~13 us (the statics kernel, one core), and a batch often

@@ -1,6 +1,7 @@
 """Where the whole ``simulate`` call's time goes besides its time-stepping launch.
 
     python tests/gpu/fixed_cost.py [--model humanoid] [--batch 65536] [--steps 1000] [--device cuda]
+    python tests/gpu/fixed_cost.py --device cpu --cuda-like --steps 2   (the GPU path's host work)
 
 On CUDA the bench's whole call (humanoid, 65536 x 1000) takes ~0.23 s more than its launches
 (docs/performance.md, "Session 7"; not the memory pool). cProfile cannot tell, since launches
@@ -73,7 +74,15 @@ def main():
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--cuda-like", action="store_true",
+                    help="on the CPU: one lane per thread in the GPU's memory layout, so that the "
+                         "host-side stages (uploads, read-backs) do the GPU path's work")
     args = ap.parse_args()
+    if args.cuda_like:
+        from warp_ep.simulator import forced_layout
+
+        simd_module.DEFAULT_WIDTH = 1
+        forced_layout("body-major").__enter__()  # for the whole run
     device_name = args.device
     model = get_model(args.model)
     work = bench_batch(model, args.batch)
