@@ -378,8 +378,9 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     check_start_clear(model, batch.q_initial, boxes, box_law)
 
     # EP postures -> rest lengths; the initial rest lengths hold (or match) the start posture.
-    ep_rest = rest_lengths(model, batch.ep_q.reshape(N * E, n),
-                           np.repeat(batch.stiffness, E, axis=0), mode=batch.rest_mode,
+    ep_stiffness = batch.stiffness if E == 1 else np.repeat(batch.stiffness, E, axis=0)
+    ep_rest = rest_lengths(model, batch.ep_q.reshape(N * E, n), ep_stiffness,
+                           mode=batch.rest_mode,
                            spring_mode=spring_mode, device=device,
                            precision=precision).reshape(N, E, S)
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,

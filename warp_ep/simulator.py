@@ -142,8 +142,8 @@ def instance_empty(shape: tuple, dtype, device: str, fill=None):
 
 
 def instance_copy(array, device: str):
-    """A copy, made on ``device``, of a per-instance array from :func:`instance_array` or
-    :func:`instance_zeros`, in the same layout (no second upload from the host)."""
+    """A copy, made on ``device``, of a per-instance Warp array (any layout) in the device's
+    layout: no second upload from the host, and no transposition on it."""
     out = instance_empty(tuple(array.shape), array.dtype, device)
     warp().copy(out, array)
     return out
@@ -156,12 +156,14 @@ def instance_array(values, dtype, device: str):
     ndim = values.ndim - len(getattr(dtype, "_shape_", ()))
     if ndim < 2 or layout_for(device) != "body-major":
         return to_device(values, dtype, device)
-    moved = np.moveaxis(values, 0, ndim - 1)  # instance axis innermost, before the components
-    return _instance_view(to_device(moved, dtype, device), ndim)
+    # uploaded as it is, then moved to the instance-innermost layout by the device (a GPU
+    # transposes at its memory bandwidth; the host would at a fraction of it)
+    return instance_copy(to_device(values, dtype, device), device)
 
 
 def to_numpy(array) -> np.ndarray:
-    """A Warp array as a C-contiguous NumPy array, whatever its layout."""
+    """A Warp array as a C-contiguous NumPy array, whatever its layout (from a GPU, Warp makes
+    a strided array contiguous on the device before the copy; on the CPU NumPy does it)."""
     return np.ascontiguousarray(array.numpy())
 
 
