@@ -41,7 +41,10 @@ def kernel_info(device, widths):
     info = {"kernel_info": True, "device": device}
     kernels = {"scalar": sim.kernels("float32").step.simulate}
     for w in widths:
-        kernels[f"lanes_{w}"] = get_simd_kernels(w).step.simulate
+        K = get_simd_kernels(w)
+        kernels[f"lanes_{w}"] = K.step.simulate
+        if K.step_contacts is not K.step:  # the contact models' copy (another register cap)
+            kernels[f"lanes_{w}_contacts"] = K.step_contacts.simulate
     for name, kernel in kernels.items():
         try:
             info[name] = get_cuda_kernel_properties(kernel, device, 128)
