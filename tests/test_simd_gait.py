@@ -196,3 +196,22 @@ def test_the_gpu_lane_width_and_layout_give_the_cpu_walk(monkeypatch):
     assert (ref.ep_start_step[:, 1] > 0).all()
     for field in ("q", "qd", "contact_force", "status", "ep_start_step"):
         assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field
+
+
+def test_walking_never_reads_scratch_it_did_not_write(monkeypatch):
+    """tests/test_simd.py's NaN-filled scratch check for the walking features (hold times,
+    phase changes on touchdown, push-offs, the balance rule): the walk of NaN-filled scratch
+    is that of zeroed scratch, bit for bit."""
+    import warp_ep.simd as simd_module
+
+    params = {k: v[:3] for k, v in perturbed_walkers().items()}
+    run = dict(duration=0.6, dt=5e-4, record_every=40, kernel="simd")
+    walks = []
+    for fill in (0.0, float("nan")):
+        monkeypatch.setattr(simd_module, "SCRATCH_FILL", fill)
+        walks.append(run_walk(params, **run).trajectory)
+    zeroed, nan_filled = walks
+    assert (zeroed.status == RUNNING).all() and (zeroed.ep_start_step[:, 1] > 0).all()
+    for field in ("q", "qd", "contact_force", "status", "ep_start_step"):
+        assert np.array_equal(getattr(nan_filled, field), getattr(zeroed, field),
+                              equal_nan=True), field
