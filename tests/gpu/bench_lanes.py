@@ -33,23 +33,28 @@ def launcher(block_dim):
     return launch
 
 
-def kernel_info(device, widths):
+def kernel_info(device, widths, block_dims=(None,), scalar=True):
+    """Registers and spilled bytes of each kernel as compiled for the block sizes that ran
+    (None: the module's default, 256). Asking for another block size would compile the whole
+    module again for it (~45 s for a lane module, session 7 did so by mistake)."""
     from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
 
     from warp_ep.kernels import get_simd_kernels
 
     info = {"kernel_info": True, "device": device}
-    kernels = {"scalar": sim.kernels("float32").step.simulate}
+    kernels = {"scalar": sim.kernels("float32").step.simulate} if scalar else {}
     for w in widths:
         K = get_simd_kernels(w)
         kernels[f"lanes_{w}"] = K.step.simulate
         if K.step_contacts is not K.step:  # the contact models' copy (another register cap)
             kernels[f"lanes_{w}_contacts"] = K.step_contacts.simulate
     for name, kernel in kernels.items():
-        try:
-            info[name] = get_cuda_kernel_properties(kernel, device, 128)
-        except Exception as err:  # informative only
-            info[name] = repr(err)
+        for block_dim in block_dims:
+            label = name if block_dim is None else f"{name}_block_{block_dim}"
+            try:
+                info[label] = get_cuda_kernel_properties(kernel, device, block_dim)
+            except Exception as err:  # informative only
+                info[label] = repr(err)
     return info
 
 
@@ -97,7 +102,8 @@ def main():
                                   "instance_steps_per_s": N * args.steps / seconds}),
                       flush=True)
     if args.device.startswith("cuda"):
-        print(json.dumps(kernel_info(args.device, widths)), flush=True)
+        print(json.dumps(kernel_info(args.device, widths, tuple(args.block_dim or [None]),
+                                     scalar=not args.no_scalar)), flush=True)
 
 
 if __name__ == "__main__":
