@@ -4,10 +4,11 @@
 # kernel bound by occupancy, not DRAM (docs/performance.md, "Session 7"); this times the
 # register caps and block sizes that let more warps share an SM, and finds the whole call's
 # fixed cost.
-#   bash tests/gpu/session8.sh first   (~560 s) where the whole call's 0.23 s goes
+#   bash tests/gpu/session8.sh first   (~450 s) where the whole call's 0.23 s goes
 #        (tests/gpu/fixed_cost.py), then the lane kernel's own rate (humanoid and walker,
 #        131072 x 4000) at register cap / block size 128/256 (the default), 0/256, 80/256,
-#        64/256 and 96/128;
+#        64/256 and 96/128 (~25 s each with the carried cubins), then the MuJoCo Warp ratio
+#        at the defaults (MuJoCo Warp compiles its kernels cold: ~90 s);
 #   bash tests/gpu/session8.sh second [CAP]   (~450 s) at the best of them (no CAP: the
 #        defaults per kind of model): the MuJoCo Warp ratio (65536 x 1000, same process), every
 #        CUDA test, the 10^6-reach sweep.
@@ -40,6 +41,10 @@ first)
             --block-dim $block 2>>$OUT/err.txt | grep -v "^Module" \
             | sed "s/^{/{\"register_cap\": $cap, \"block_dim\": $block, /" | tee -a $OUT/bench.jsonl
     done
+    step "defaults per kind of model: bench vs MuJoCo Warp, humanoid 65536 x 1000"
+    timeout 220 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
+        --device cuda --kernel simd --vs-mujoco --repeats 2 2>>$OUT/err.txt | grep -v "^Module" \
+        | sed 's/^{/{"register_cap": "default", /' | tee -a $OUT/bench.jsonl
     grep -c "(compiled)" $log $OUT/err.txt ;;
 second)
     # no CAP: the defaults per kind of model (kernels/simd_step.py: 128 without contacts, none
