@@ -2,7 +2,7 @@
 so that a GPU call spends its device time measuring rather than compiling (NVRTC takes ~45 s
 per lane module on one core; Warp's NVRTC needs no GPU and no driver).
 
-    python tests/gpu/aot_compile.py CACHE_DIR [--scalar] [--block-dim N]
+    python tests/gpu/aot_compile.py CACHE_DIR [--scalar] [--block-dim N] [--check]
 
 writes Warp's kernel cache layout under CACHE_DIR/<warp version>/; on the GPU machine copy it
 into ~/.cache/warp (or set WARP_CACHE_PATH=CACHE_DIR), and Warp loads the cubins instead of
@@ -25,6 +25,8 @@ def main():
     ap.add_argument("cache_dir")
     ap.add_argument("--scalar", action="store_true")
     ap.add_argument("--block-dim", type=int, default=256)
+    ap.add_argument("--check", action="store_true",
+                    help="compile nothing: say which of these cubins CACHE_DIR lacks (exit 1 if any)")
     args = ap.parse_args()
     wp.config.kernel_cache_dir = args.cache_dir
     wp.config.quiet = True
@@ -41,6 +43,23 @@ def main():
              "warp_ep_statics_float32", "warp_ep_planning_float32"]
     names = [n for n in names if n in user_modules]  # (_contacts: only where its cap differs)
     names += ["warp_ep_step_float32"] if args.scalar else []
+    if args.check:
+        import os
+        import sys
+
+        wanted = [user_modules[n].get_module_identifier(block_dim=args.block_dim) for n in names]
+        root = os.path.join(args.cache_dir, wp.config.version)
+
+        def has_cubin(identifier):
+            folder = os.path.join(root, identifier)
+            return os.path.isdir(folder) and any(f.endswith(".sm90.cubin")
+                                                 for f in os.listdir(folder))
+
+        missing = [w for w in wanted if not has_cubin(w)]
+        print(f"register caps {cuda_register_cap()} / {cuda_register_cap(True)} (contacts), "
+              f"block {args.block_dim}: {len(wanted) - len(missing)} of {len(wanted)} cubins "
+              f"present" + (f"; missing {missing}" if missing else ""))
+        sys.exit(1 if missing else 0)
     for name in names:
         module = user_modules[name]
         module.options["block_dim"] = args.block_dim

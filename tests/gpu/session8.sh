@@ -18,6 +18,8 @@
 #   python tests/gpu/aot_compile.py .gpu/cache --scalar      (the defaults, incl. _contacts)
 #   WARP_EP_CUDA_MAX_REGISTERS=0|80|64 python tests/gpu/aot_compile.py .gpu/cache
 #   WARP_EP_CUDA_MAX_REGISTERS=96 python tests/gpu/aot_compile.py .gpu/cache --block-dim 128
+# (the same commands with --check say whether .gpu/cache still holds them: after any change
+# under kernels/ the hashes change and they must be compiled again, before the GPU session)
 # WARP_EP_WARP_VERBOSE=1 shows Warp's module loads: "(cached)" means the carried cubin was used.
 # At most 8 files come back from $OUT: log.txt, bench.jsonl, err.txt, and sweep_1m.sh's gpu.txt,
 # time.txt, summary.txt, sweep_err.txt.
