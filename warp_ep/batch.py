@@ -380,8 +380,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     # EP postures -> rest lengths; the initial rest lengths hold (or match) the start posture.
     ep_stiffness = batch.stiffness if E == 1 else np.repeat(batch.stiffness, E, axis=0)
     ep_rest = rest_lengths(model, batch.ep_q.reshape(N * E, n), ep_stiffness,
-                           mode=batch.rest_mode,
-                           spring_mode=spring_mode, device=device,
+                           mode=batch.rest_mode, spring_mode=spring_mode, device=device,
                            precision=precision).reshape(N, E, S)
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
                          spring_mode=spring_mode, device=device, precision=precision)

@@ -116,16 +116,21 @@ def _instance_view(base, ndim: int):
     return base.transpose(axes=(ndim - 1, *range(ndim - 1)))
 
 
+def _instance_alloc(shape: tuple, device: str, allocate):
+    """``allocate(alloc_shape)`` in the device's layout, seen as (instance, ...) = ``shape``."""
+    shape = tuple(int(k) for k in shape)
+    body_major = len(shape) > 1 and layout_for(device) == "body-major"
+    base = allocate((*shape[1:], shape[0]) if body_major else shape)
+    return _instance_view(base, len(shape)) if body_major else base
+
+
 def instance_zeros(shape: tuple, dtype, device: str, fill=None):
     """A per-instance array of ``shape`` = (instance, ...) in the device's layout, zeroed (or
     filled with ``fill``)."""
     wp = warp()
-    shape = tuple(int(k) for k in shape)
-    body_major = len(shape) > 1 and layout_for(device) == "body-major"
-    alloc = (*shape[1:], shape[0]) if body_major else shape
-    base = (wp.zeros(alloc, dtype=dtype, device=device) if fill is None
-            else wp.full(alloc, fill, dtype=dtype, device=device))
-    return _instance_view(base, len(shape)) if body_major else base
+    if fill is None:
+        return _instance_alloc(shape, device, lambda a: wp.zeros(a, dtype=dtype, device=device))
+    return _instance_alloc(shape, device, lambda a: wp.full(a, fill, dtype=dtype, device=device))
 
 
 def instance_empty(shape: tuple, dtype, device: str, fill=None):
@@ -134,11 +139,7 @@ def instance_empty(shape: tuple, dtype, device: str, fill=None):
     if fill is not None:
         return instance_zeros(shape, dtype, device, fill=fill)
     wp = warp()
-    shape = tuple(int(k) for k in shape)
-    body_major = len(shape) > 1 and layout_for(device) == "body-major"
-    alloc = (*shape[1:], shape[0]) if body_major else shape
-    base = wp.empty(alloc, dtype=dtype, device=device)
-    return _instance_view(base, len(shape)) if body_major else base
+    return _instance_alloc(shape, device, lambda a: wp.empty(a, dtype=dtype, device=device))
 
 
 def instance_copy(array, device: str):
