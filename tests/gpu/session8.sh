@@ -4,8 +4,8 @@
 # kernel bound by occupancy, not DRAM (docs/performance.md, "Session 7"); this times the
 # register caps and block sizes that let more warps share an SM, and finds the whole call's
 # fixed cost.
-#   bash tests/gpu/session8.sh first   (~450 s) where the whole call's 0.23 s goes
-#        (tests/gpu/fixed_cost.py), then the lane kernel's own rate (humanoid and walker,
+#   bash tests/gpu/session8.sh first   (~500 s) where the whole call's 0.23 s goes
+#        (tests/gpu/fixed_cost.py), Nsight Compute's stall reasons of the lane kernel, then the lane kernel's own rate (humanoid and walker,
 #        131072 x 4000) at register cap / block size 128/256 (the default), 0/256, 80/256,
 #        64/256 and 96/128 (~25 s each with the carried cubins), then the MuJoCo Warp ratio
 #        at the defaults (MuJoCo Warp compiles its kernels cold: ~90 s);
@@ -35,6 +35,13 @@ first)
     step "the whole call's stages, humanoid 65536 x 1000"
     timeout 60 python3 tests/gpu/fixed_cost.py --model humanoid --batch 65536 --steps 1000 \
         2>>$OUT/err.txt | tee -a $log
+    step "Nsight Compute: why the warps stall (lane kernel, cap 128, 65536 x 200)"
+    ncu_bin=$(command -v ncu || ls /usr/local/cuda*/bin/ncu 2>/dev/null | head -1)
+    [ -n "$ncu_bin" ] && timeout 120 $ncu_bin --target-processes all -k regex:simulate -c 1 \
+        --section WarpStateStats --section SchedulerStats --section Occupancy \
+        --section LaunchStats --section MemoryWorkloadAnalysis --section ComputeWorkloadAnalysis \
+        python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 65536 --steps 200 \
+        --repeats 1 --no-scalar 2>&1 | grep -v "^Module" | tail -150 >> $log
     for variant in 128:256 0:256 80:256 64:256 96:128; do
         cap=${variant%:*}; block=${variant#*:}
         step "register cap $cap, block $block: lane kernel's own rate, 131072 x 4000"
