@@ -37,7 +37,7 @@ first)
         2>>$OUT/err.txt | tee -a $log
     step "Nsight Compute: why the warps stall (lane kernel, cap 128, 65536 x 200)"
     ncu_bin=$(command -v ncu || ls /usr/local/cuda*/bin/ncu 2>/dev/null | head -1)
-    [ -n "$ncu_bin" ] && timeout 120 $ncu_bin --target-processes all -k regex:simulate -c 1 \
+    [ -n "$ncu_bin" ] && timeout 90 $ncu_bin --target-processes all -k regex:simulate -c 1 \
         --section WarpStateStats --section SchedulerStats --section Occupancy \
         --section LaunchStats --section MemoryWorkloadAnalysis --section ComputeWorkloadAnalysis \
         python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 65536 --steps 200 \
