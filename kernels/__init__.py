@@ -82,16 +82,16 @@ def get_simd_kernels(width: int = 8) -> SimpleNamespace:
     lanes = make_lanes(width)
     structs = get_kernels("float32").structs
     simd = make_simd(lanes, structs)
-    step = make_simd_step(lanes, structs, simd)
-    # models with ground contact get a time step of their own only where its CUDA register
-    # cap differs (kernels/simd_step.py); the CPU ignores the cap
-    from .simd_step import cuda_register_cap
-
-    separate = width == 1 and cuda_register_cap(True) != cuda_register_cap(False)
-    step_contacts = make_simd_step(lanes, structs, simd, contacts=True) if separate else step
+    if width == 1:
+        # one lane per thread (CUDA): the link-frame ABA where the model allows it
+        # (warp_ep/simd.py decides), the world-frame one for the rest, each its own module
+        step = make_simd_step(lanes, structs, simd, link_frame=True)
+        step_world = make_simd_step(lanes, structs, simd)
+    else:
+        step = step_world = make_simd_step(lanes, structs, simd)
     frames = make_simd_frames(lanes, structs, simd)
     return SimpleNamespace(width=width, lanes=lanes, simd=simd, gait=simd.gait, step=step,
-                           step_contacts=step_contacts, frames=frames)
+                           step_world=step_world, frames=frames)
 
 
 __all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED",

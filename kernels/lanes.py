@@ -238,6 +238,22 @@ def make_lanes(width: int) -> SimpleNamespace:
                   R[6] * v[0] + R[7] * v[1] + R[8] * v[2])
 
     @wp.func
+    def rotate_t(R: lane33, v: lane3):
+        """R^T v (for a rotation, the inverse rotation)."""
+        return v3(fma(R[6], v[2], fma(R[3], v[1], mul(R[0], v[0]))),
+                  fma(R[7], v[2], fma(R[4], v[1], mul(R[1], v[0]))),
+                  fma(R[8], v[2], fma(R[5], v[1], mul(R[2], v[0]))))
+
+    @wp.func
+    def const_matmul33(A: mat33, B: lane33):
+        """A B for a matrix A shared by all lanes."""
+        out = lane33()
+        for r in range(3):
+            for c in range(3):
+                out[3 * r + c] = B[c] * A[r, 0] + B[3 + c] * A[r, 1] + B[6 + c] * A[r, 2]
+        return out
+
+    @wp.func
     def matmul33(A: lane33, B: lane33):
         out = lane33()
         for r in range(3):
@@ -371,7 +387,8 @@ def make_lanes(width: int) -> SimpleNamespace:
         broadcast3=broadcast3,
         scale3=scale3, dot3=dot3, dot3_const=dot3_const, cross3=cross3, identity33=identity33,
         broadcast33=broadcast33,
-        rotate=rotate, rotate_const=rotate_const, matmul33=matmul33,
+        rotate=rotate, rotate_const=rotate_const, rotate_t=rotate_t,
+        const_matmul33=const_matmul33, matmul33=matmul33,
         matmul33_const=matmul33_const, axis_angle=axis_angle, cross_motion=cross_motion,
         cross_force=cross_force, point_velocity=point_velocity, sym_apply=sym_apply,
         inertia_apply=inertia_apply, inertia_minus_outer=inertia_minus_outer,

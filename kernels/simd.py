@@ -31,6 +31,7 @@ import warp as wp
 
 from .simd_contacts import make_simd_contacts
 from .simd_gait import make_simd_gait
+from .simd_link import make_simd_link
 
 
 def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
@@ -510,9 +511,13 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         else:
             articulated_body(m, g, s)
 
+    link = make_simd_link(L, ModelArrays, LaneParams, LaneScratch, LaneContact, spring_force,
+                          add_to_parent, apply_springs)
+
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
                            forward_dynamics=forward_dynamics, forward_kinematics=forward_kinematics,
+                           link_forward_dynamics=link.forward_dynamics, link=link,
                            body_velocities=body_velocities, world_point=world_point,
                            body_momentum=body_momentum, gait=gait,
                            module=module)

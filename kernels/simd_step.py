@@ -20,23 +20,27 @@ import warp as wp
 from .step import DIVERGED, FALLEN, RUNNING
 
 
-#: registers per thread allowed to the one-lane time step on CUDA (0: the compiler's choice),
-#: for models without and with ground contact. Fewer registers let more warps share an SM (an
-#: H100 SM has 65536: 2 blocks of 256 threads at <= 128 each, 1 above) at the price of spills.
-#: Measured on an H100 (docs/performance.md, "Session 7"), humanoid / walker at 131072 x 4000
-#: steps, M/s: no cap (197 registers) 95.8 / 76.7; 168: 91.5 / 73.5; 128 (248 B spilled)
-#: 102.9 / 72.7. The walker's contact pass gains more from the hand-over's registers than it
-#: loses in occupancy, so it keeps them (a time-step kernel of its own, module ``..._contacts``).
+#: registers per thread allowed to the one-lane time steps on CUDA (0: the compiler's choice):
+#: the link-frame kernel (simd_link.py: models without ground contact) and the world-frame one
+#: (simd.py: models with ground contact, a fall test or springs across several joints). Fewer
+#: registers let more warps share an SM (an H100 SM has 65536: 2 blocks of 256 threads at <= 128
+#: each, 1 above) at the price of spills. Measured on an H100 for the world-frame kernel
+#: (docs/performance.md, "Session 7"), humanoid / walker at 131072 x 4000 steps, M/s: no cap (197
+#: registers) 95.8 / 76.7; 168: 91.5 / 73.5; 128 (248 B spilled) 102.9 / 72.7. The walker's
+#: contact pass gains more from the chain hand-over's registers than it loses in occupancy, so
+#: the world-frame kernel keeps them; the humanoid now takes the link-frame kernel, whose cap
+#: is the world-frame kernel's best for the humanoid until measured on its own.
 CUDA_MAX_REGISTERS = 128
-CUDA_MAX_REGISTERS_CONTACTS = 0
+CUDA_MAX_REGISTERS_WORLD = 0
 
 
-def cuda_register_cap(contacts: bool = False) -> int:
-    """The register cap of the one-lane time step: ``WARP_EP_CUDA_MAX_REGISTERS`` if set (for
-    both kinds of model), else :data:`CUDA_MAX_REGISTERS` / :data:`CUDA_MAX_REGISTERS_CONTACTS`."""
+def cuda_register_cap(world_frame: bool = False) -> int:
+    """The register cap of a one-lane time step: ``WARP_EP_CUDA_MAX_REGISTERS`` if set (for
+    both kernels), else :data:`CUDA_MAX_REGISTERS` (link frame) or
+    :data:`CUDA_MAX_REGISTERS_WORLD` (world frame)."""
     value = os.environ.get("WARP_EP_CUDA_MAX_REGISTERS")
     if value is None:
-        return CUDA_MAX_REGISTERS_CONTACTS if contacts else CUDA_MAX_REGISTERS
+        return CUDA_MAX_REGISTERS_WORLD if world_frame else CUDA_MAX_REGISTERS
     if not value.isdigit() or not (int(value) == 0 or 32 <= int(value) <= 255):
         from warp_ep.errors import InputError  # kernels/ is installed as warp_ep.kernels
 
@@ -46,12 +50,15 @@ def cuda_register_cap(contacts: bool = False) -> int:
 
 
 def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace,
-                   contacts: bool = False):
-    """The lane time step's kernels in the module ``simd.module`` (``contacts``: its copy for
-    models with ground contact, ``simd.module + "_contacts"``, which differs only in the CUDA
-    register cap; the same kernels on the CPU)."""
+                   link_frame: bool = False):
+    """The lane time step's kernels over the world-frame ABA (simd.py; module ``simd.module``,
+    at one lane ``simd.module + "_world"``) or, ``link_frame``, over the link-frame ABA
+    (simd_link.py; one lane only, module ``simd.module``)."""
     W = L.width
-    module = simd.module + ("_contacts" if contacts else "")
+    if link_frame and W != 1:
+        raise ValueError("the link-frame time step is built at one lane per thread only")
+    module = simd.module + ("_world" if W == 1 and not link_frame else "")
+    dynamics = simd.link_forward_dynamics if link_frame else simd.forward_dynamics
     f32 = wp.float32
     lane, ilane = L.lane, L.ilane
     ModelArrays = st.ModelArrays
@@ -66,7 +73,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     def time_step_kernel(f):
         """The time-stepping kernel; at one lane per thread (CUDA) with the register cap of
         :func:`cuda_register_cap` (ignored on the CPU)."""
-        cap = cuda_register_cap(contacts) if W == 1 else 0
+        cap = cuda_register_cap(not link_frame) if W == 1 else 0
         if cap == 0:
             return kernel(f)
         return wp.kernel(f, enable_backward=False, module=module, cuda_max_registers=cap)
@@ -297,7 +304,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             # the kinematics and velocities by a whole dynamics call (anchors kept): a direct
             # call of simd.forward_kinematics here makes the compiler stop inlining it into
             # forward_dynamics, which costs every step of every run about 10 %
-            simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
+            dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
             gait.remember_kinematics(m, p.gait, g, s)
 
     @time_step_kernel
@@ -309,7 +316,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             if n_running == 0:
                 return
             update_rest_lengths(m, p, x, g)
-            simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 1, s)
+            dynamics(m, p, g, x.q, x.qd, x.rest, c, 1, s)
             for j in range(m.n_dof):  # semi-implicit Euler, stopped lanes kept as they were
                 qd_old = x.qd[g, j]
                 q_old = x.q[g, j]
@@ -350,6 +357,6 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                       s: LaneScratch):
         """s.qdd at the current state and rest lengths (no time step, anchors kept)."""
         g = wp.tid()
-        simd.forward_dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
+        dynamics(m, p, g, x.q, x.qd, x.rest, c, 0, s)
 
     return SimpleNamespace(start=start, simulate=simulate, accelerations=accelerations)

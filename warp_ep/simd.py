@@ -185,9 +185,11 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 
     s = _lane_scratch(K, groups, n, device)
 
-    # on CUDA the walker's time step keeps more registers (kernels/simd_step.py); the CPU
-    # keeps one compiled module (the two differ only in that)
-    step = K.step_contacts if ground is not None and device.startswith("cuda") else K.step
+    # at one lane per thread the link-frame ABA (kernels/simd_link.py) where nothing needs the
+    # world pose during the step; the world-frame one otherwise (the same at 8 lanes)
+    link = uses_link_frame(model, batch.spring_mode, ground=ground, fall_body=fall_body,
+                           gait=batch.gait)
+    step = K.step if link else K.step_world
     sim.launch(step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
     done = 0
@@ -222,6 +224,21 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
             "qd_final": back(x.qd), "ep_index": back(x.ep_index),
             "ramp_step": back(x.ramp_step), "ep_start_step": back(x.ep_start_step),
             "origin": back(x.origin)}
+
+
+def uses_link_frame(model, spring_mode: str, *, ground=None, fall_body=None, gait=None) -> bool:
+    """Whether the one-lane time step can take the link-frame ABA (kernels/simd_link.py): no
+    ground contact, fall test or walking rule (they read world poses during the step), and
+    every muscle spring joining a body to its parent (applied in the tree pass)."""
+    if ground is not None or fall_body is not None or gait is not None:
+        return False
+    if spring_mode != "muscle":
+        return True
+    parent = np.asarray(model.parent)
+    body_b, body_a = np.asarray(model.spring_body_b), np.asarray(model.spring_body_a)
+    joins_parent = (body_b >= 0) & (body_a == parent[np.maximum(body_b, 0)])
+    one_per_body = len(set(body_b.tolist())) == len(body_b)
+    return bool(joins_parent.all() and one_per_body)
 
 
 def _set_floating_origin(p, model, L) -> None:
@@ -337,9 +354,10 @@ def lane_gait(K, rule, N: int, device: str = "cpu"):
 
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
                           ground=None, width: int | None = None,
-                          device: str = "cpu") -> np.ndarray:
+                          device: str = "cpu", link_frame: bool | None = None) -> np.ndarray:
     """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
-    (with ``ground``, anchors at the world origin, not moved)."""
+    (with ``ground``, anchors at the world origin, not moved). At one lane, ``link_frame``
+    picks the link-frame or the world-frame kernel (None: the one simulate would take)."""
     sim.warp()  # initialises Warp
     from warp_ep.kernels import get_simd_kernels
 
@@ -362,7 +380,10 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
     x = S_.LaneState()
     x.q, x.qd, x.rest = lanes(q, (M, n)), lanes(qd, (M, n)), lanes(rest, (M, S))
     s = _lane_scratch(K, groups, n, device)
-    sim.launch(K.step.accelerations, groups,
+    if link_frame is None:
+        link_frame = uses_link_frame(model, spring_mode, ground=ground)
+    step = K.step if link_frame else K.step_world
+    sim.launch(step.accelerations, groups,
                [sim.upload_model(model, device, "float32"), p, x,
                 lane_contact(K, ground, model, M, device), s], device)
     return from_lanes(sim.to_numpy(s.qdd), M)
