@@ -335,36 +335,38 @@ def test_lane_kernels_never_read_scratch_they_did_not_write(width, layout, monke
             assert np.array_equal(accelerations[1], accelerations[0]), (model.name, spring_mode)
 
 
-def test_chain_handover_off_gives_the_same_accelerations(monkeypatch):
+@pytest.mark.parametrize("link_frame", [True, False])
+def test_chain_handover_off_gives_the_same_accelerations(monkeypatch, link_frame):
     """WARP_EP_CHAIN_HANDOVER=0 (for timing the hand-over on a GPU without another kernel)
-    passes every value through scratch: the same accelerations bit for bit; a bad value is
-    named."""
+    passes every value through scratch: the same accelerations bit for bit, in both one-lane
+    kernels; a bad value is named."""
     from warp_ep.simd import _chain_child
 
     q, qd, rest, K, B = random_states(HUMANOID, 9, seed=3)
-    on = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1)
+    on = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1, link_frame=link_frame)
     monkeypatch.setenv("WARP_EP_CHAIN_HANDOVER", "0")
     assert not _chain_child(HUMANOID, "cpu").numpy().any()
-    assert np.array_equal(forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1), on)
+    off = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1, link_frame=link_frame)
+    assert np.array_equal(off, on)
     monkeypatch.setenv("WARP_EP_CHAIN_HANDOVER", "no")
     with pytest.raises(InputError, match="WARP_EP_CHAIN_HANDOVER"):
         _chain_child(HUMANOID, "cpu")
 
 
 def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch):
-    """The one-lane time step's register caps on CUDA (measured best on an H100: 128 without
-    contacts, none with); the variable overrides both, and a bad value is refused by name
-    before any kernel is built."""
+    """The one-lane time steps' register caps on CUDA (128 for the link-frame kernel, none for
+    the world-frame one that the contact models take: measured best on an H100); the variable
+    overrides both, and a bad value is refused by name before any kernel is built."""
     from warp_ep.kernels import get_simd_kernels, simd_step
 
     monkeypatch.delenv("WARP_EP_CUDA_MAX_REGISTERS", raising=False)
     assert simd_step.cuda_register_cap() == simd_step.CUDA_MAX_REGISTERS == 128
-    assert simd_step.cuda_register_cap(contacts=True) == simd_step.CUDA_MAX_REGISTERS_CONTACTS == 0
+    assert simd_step.cuda_register_cap(world_frame=True) == simd_step.CUDA_MAX_REGISTERS_WORLD == 0
     K = get_simd_kernels(1)  # (built without the variable: the defaults)
     assert K.step.simulate.options["cuda_max_registers"] == 128
-    assert "cuda_max_registers" not in K.step_contacts.simulate.options
-    assert K.step_contacts.simulate.module.name == K.step.simulate.module.name + "_contacts"
-    assert get_simd_kernels(8).step_contacts is get_simd_kernels(8).step  # the CPU: one module
+    assert "cuda_max_registers" not in K.step_world.simulate.options
+    assert K.step_world.simulate.module.name == K.step.simulate.module.name + "_world"
+    assert get_simd_kernels(8).step_world is get_simd_kernels(8).step  # 8 lanes: one module
     for value, cap in (("0", 0), ("96", 96), ("255", 255)):
         monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", value)
         assert simd_step.cuda_register_cap() == simd_step.cuda_register_cap(True) == cap
@@ -374,10 +376,10 @@ def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch)
             simd_step.cuda_register_cap()
 
 
-def test_the_contact_models_time_step_is_the_same_kernel(monkeypatch):
-    """On CUDA the walker takes the time step of the ``_contacts`` module (another register
-    cap, the same source); run here in the GPU's width and layout it gives the width-8 walk
-    bit for bit."""
+def test_the_contact_models_time_step_is_the_world_frame_kernel(monkeypatch):
+    """At one lane per thread (CUDA) a model with ground contact takes the world-frame time step
+    (module ``_world``: the width-8 source, another register cap); run here in the GPU's width
+    and layout it gives the width-8 walk bit for bit, and the link-frame kernel is not used."""
     import warp_ep.simd as simd_module
     from warp_ep.kernels import get_simd_kernels
     from warp_ep.simulator import forced_layout
@@ -386,7 +388,7 @@ def test_the_contact_models_time_step_is_the_same_kernel(monkeypatch):
     ref = simulate(batch, duration=0.3, record_every=30, kernel="simd", ground=Ground())
     K = get_simd_kernels(1)
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
-    monkeypatch.setattr(K, "step", K.step_contacts)  # what CUDA launches for this model
+    monkeypatch.setattr(K, "step", None)  # the link-frame kernel: must not be reached
     with forced_layout("body-major"):
         other = simulate(batch, duration=0.3, record_every=30, kernel="simd", ground=Ground())
     assert np.isfinite(ref.contact_force).any()
@@ -437,7 +439,8 @@ def _arm_with_an_antagonist():
 
 
 def test_the_one_lane_tree_pass_gives_the_separate_passes_accelerations():
-    """At one lane per thread (CUDA) kinematics, velocities and each body's spring to its parent
+    """At one lane per thread (CUDA; the world-frame kernel, which the models with ground
+    contact take, tests/test_simd_link.py holds the link-frame one) kinematics, velocities and each body's spring to its parent
     run in one pass (simd.tree_pass), other springs in apply_springs; at 8 lanes (CPU) all in
     separate passes; at one lane a chain link also hands its values on in registers. Same
     arithmetic in the same order: identical accelerations, with and without a second spring on
@@ -460,7 +463,7 @@ def test_the_one_lane_tree_pass_gives_the_separate_passes_accelerations():
         assert np.array_equal(in_pass == 1, first)
         assert np.array_equal(body_spring[model.spring_body_b[first]], np.flatnonzero(first))
         q, qd, rest, K, B = random_states(model, 11, seed=4)
-        one = forward_dynamics_simd(model, q, qd, rest, K, B, width=1)
+        one = forward_dynamics_simd(model, q, qd, rest, K, B, width=1, link_frame=False)
         eight = forward_dynamics_simd(model, q, qd, rest, K, B, width=8)
         assert np.array_equal(one, eight)
         ref = forward_dynamics(model, q, qd, rest, K, B, precision="float64")
