@@ -229,8 +229,13 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 def uses_link_frame(model, spring_mode: str, *, ground=None, fall_body=None, gait=None) -> bool:
     """Whether the one-lane time step can take the link-frame ABA (kernels/simd_link.py): no
     ground contact, fall test or walking rule (they read world poses during the step), and
-    every muscle spring joining a body to its parent (applied in the tree pass)."""
-    if ground is not None or fall_body is not None or gait is not None:
+    every muscle spring joining a body to its parent (applied in the tree pass).
+    ``WARP_EP_LINK_FRAME=0`` sends every model to the world-frame kernel (to time the two on a
+    GPU in one call)."""
+    chosen = os.environ.get("WARP_EP_LINK_FRAME", "1")
+    if chosen not in ("0", "1"):
+        raise InputError("WARP_EP_LINK_FRAME", chosen, "must be '0', '1' or unset")
+    if chosen == "0" or ground is not None or fall_body is not None or gait is not None:
         return False
     if spring_mode != "muscle":
         return True

@@ -39,9 +39,9 @@ def main():
     get_simd_kernels(1)  # builds (registers) the modules named below
     get_kernels("float32")
 
-    names = ["warp_ep_simd1", "warp_ep_simd1_contacts", "warp_ep_simd1_frames",
+    names = ["warp_ep_simd1", "warp_ep_simd1_world", "warp_ep_simd1_frames",
              "warp_ep_statics_float32", "warp_ep_planning_float32"]
-    names = [n for n in names if n in user_modules]  # (_contacts: only where its cap differs)
+    names = [n for n in names if n in user_modules]  # (_world: the world-frame one-lane time step)
     names += ["warp_ep_step_float32"] if args.scalar else []
     if args.check:
         import os
@@ -56,7 +56,7 @@ def main():
                                                  for f in os.listdir(folder))
 
         missing = [w for w in wanted if not has_cubin(w)]
-        print(f"register caps {cuda_register_cap()} / {cuda_register_cap(True)} (contacts), "
+        print(f"register caps {cuda_register_cap()} / {cuda_register_cap(True)} (world frame), "
               f"block {args.block_dim}: {len(wanted) - len(missing)} of {len(wanted)} cubins "
               f"present" + (f"; missing {missing}" if missing else ""))
         sys.exit(1 if missing else 0)
@@ -70,7 +70,7 @@ def main():
         expected = module.get_module_identifier(block_dim=args.block_dim)
         if paths[0].parent.name != expected:
             raise SystemExit(f"{name}: compiled {paths[0].parent.name}, a launch looks for {expected}")
-        cap = cuda_register_cap(name.endswith("_contacts"))
+        cap = cuda_register_cap(name.endswith("_world"))
         print(f"{name} (register cap {cap}, block {args.block_dim}): "
               f"{expected}, {time.perf_counter() - start:.0f} s", flush=True)
 
