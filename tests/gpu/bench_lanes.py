@@ -46,8 +46,8 @@ def kernel_info(device, widths, block_dims=(None,), scalar=True):
     for w in widths:
         K = get_simd_kernels(w)
         kernels[f"lanes_{w}"] = K.step.simulate
-        if K.step_contacts is not K.step:  # the contact models' copy (another register cap)
-            kernels[f"lanes_{w}_contacts"] = K.step_contacts.simulate
+        if K.step_world is not K.step:  # one lane: the world-frame kernel (contact models)
+            kernels[f"lanes_{w}_world"] = K.step_world.simulate
     for name, kernel in kernels.items():
         for block_dim in block_dims:
             label = name if block_dim is None else f"{name}_block_{block_dim}"
