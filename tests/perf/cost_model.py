@@ -27,6 +27,8 @@ body whose parent is the body just done (b - 1) reads no parent rotation, origin
 (for its spring) forces, 18 + 6 numbers; where b is that parent's only child, neither b's share
 of the articulated inertia and bias force (27) is written nor read back, nor the parent's
 acceleration (6) stored and reloaded.
+``bytes_link``: the link-frame ABA (kernels/simd_link.py, one lane per thread, the models
+without ground contact), counted per body from its source by :func:`link_elements`.
 """
 
 import json
@@ -63,6 +65,33 @@ def art_traffic(children, parent, art: int) -> int:
         (art if b == max(children[parent[b]]) else 2 * art) for b in range(n) if parent[b] >= 0)
 
 
+def link_elements(model) -> int:
+    """Per-instance elements one step of the link-frame kernel touches (muscle springs, one per
+    body, joining it to its parent): tree pass q, qd, v and f written (12), a non-chain parent's
+    v and f read (12), a spring's K, B, rest and the parent's f written (3 + 6); pass 2 v, f, qd,
+    q (non-root), U, 1/D, u written (8), the articulated sums as in the kernel (27 per access,
+    none between a chain link and its only child); pass 3 q, v, qd, U, 1/D, u, qdd written,
+    the parent's acceleration read and b's written unless handed on (6 each); step logic."""
+    parent = list(model.parent)
+    n = len(parent)
+    children = [[c for c in range(n) if parent[c] == b] for b in range(n)]
+    chain_child = [b + 1 < n and parent[b + 1] == b and len(children[b]) == 1 for b in range(n)]
+    springs = {int(model.spring_body_b[k]) for k in range(model.n_springs)}
+    total = 0
+    for b in range(n):
+        p = parent[b]
+        tree = 2 + 12 + (12 if p >= 0 and p != b - 1 else 0)
+        tree += (3 + (6 if p >= 0 else 0)) if b in springs else 0
+        second = 12 + 1 + (1 if p >= 0 else 0) + 8
+        second += ART_LANES if children[b] and not chain_child[b] else 0
+        if p >= 0 and not chain_child[p]:
+            second += ART_LANES if b == max(children[p]) else 2 * ART_LANES
+        third = 1 + 6 + 1 + 8 + 1 + (6 if p >= 0 and not chain_child[p] else 0)
+        third += 0 if chain_child[b] else 6
+        total += tree + second + third
+    return total + n * ELEMS_DOF + 3 * model.n_springs  # + the rest-length ramp per spring
+
+
 def count(model) -> dict:
     parent = list(model.parent)
     n = len(parent)
@@ -90,7 +119,8 @@ def count(model) -> dict:
             "bytes_lanes": 4 * (other + art_traffic(children, parent, ART_LANES)),
             "chained_links": len(chained),
             "bytes_lanes_cuda_no_chain": 4 * lanes_cuda,
-            "bytes_lanes_cuda": 4 * (lanes_cuda - chain_saved)}
+            "bytes_lanes_cuda": 4 * (lanes_cuda - chain_saved),
+            "bytes_link": 4 * link_elements(model) if C == 0 else None}
 
 
 # machine figures used for the ceilings (see docs/performance.md for where they come from)
@@ -107,6 +137,8 @@ if __name__ == "__main__":
         c["h100_dram_ceiling_M"] = H100_DRAM / c["bytes_fused"] / 1e6
         c["h100_dram_ceiling_lanes_M"] = H100_DRAM / c["bytes_lanes"] / 1e6
         c["h100_dram_ceiling_lanes_cuda_M"] = H100_DRAM / c["bytes_lanes_cuda"] / 1e6
+        if c["bytes_link"]:
+            c["h100_dram_ceiling_link_M"] = H100_DRAM / c["bytes_link"] / 1e6
         c["h100_flop_ceiling_M"] = H100_FP32 / c["flops"] / 1e6
         print(json.dumps({k: (round(v, 2) if isinstance(v, float) else v)
                           for k, v in c.items()}))
