@@ -86,6 +86,18 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
                                    I[o + 4], I[o + 5], I[o + 2])
 
     @wp.func
+    def set_sym33(I: lane_inertia, o: int, A: lane33):
+        """I with its symmetric block at row offset o set from the symmetric 3x3 matrix A."""
+        out = I
+        out[o] = A[0]
+        out[o + 1] = A[4]
+        out[o + 2] = A[8]
+        out[o + 3] = A[1]
+        out[o + 4] = A[2]
+        out[o + 5] = A[5]
+        return out
+
+    @wp.func
     def transpose33(A: lane33):
         return wp.matrix_from_rows(A[0], A[3], A[6], A[1], A[4], A[7], A[2], A[5], A[8])
 
@@ -109,21 +121,9 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         B = B + L.matmul33(r_x, M)
         A = A - L.matmul33(B - L.matmul33(r_x, M), r_x) + L.matmul33(r_x, transpose33(B))
         out = lane_inertia()
-        out[0] = A[0]
-        out[1] = A[4]
-        out[2] = A[8]
-        out[3] = A[1]
-        out[4] = A[2]
-        out[5] = A[5]
         for e in range(9):
             out[6 + e] = B[e]
-        out[15] = M[0]
-        out[16] = M[4]
-        out[17] = M[8]
-        out[18] = M[1]
-        out[19] = M[2]
-        out[20] = M[5]
-        return out
+        return set_sym33(set_sym33(out, 0, A), 15, M)
 
     @wp.func
     def body_inertia(m: ModelArrays, b: int):
