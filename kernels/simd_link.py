@@ -80,50 +80,81 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         return L.rotate(rot, n) + L.cross3(offset, f_parent), f_parent
 
     @wp.func
-    def sym33(I: lane_inertia, o: int):
-        """The symmetric block of I at row offset o (0: A, 15: M) as a full 3x3 matrix."""
-        return wp.matrix_from_rows(I[o], I[o + 3], I[o + 4], I[o + 3], I[o + 1], I[o + 5],
-                                   I[o + 4], I[o + 5], I[o + 2])
+    def rows3(R: lane33, i: int):
+        """Row i of R as a lane3."""
+        return L.v3(R[3 * i], R[3 * i + 1], R[3 * i + 2])
 
     @wp.func
-    def set_sym33(I: lane_inertia, o: int, A: lane33):
-        """I with its symmetric block at row offset o set from the symmetric 3x3 matrix A."""
-        out = I
-        out[o] = A[0]
-        out[o + 1] = A[4]
-        out[o + 2] = A[8]
-        out[o + 3] = A[1]
-        out[o + 4] = A[2]
-        out[o + 5] = A[5]
-        return out
+    def block_apply(I: lane_inertia, x: lane3):
+        """The off-diagonal block B of I times x."""
+        return L.v3(L.fma(I[8], x[2], L.fma(I[7], x[1], L.mul(I[6], x[0]))),
+                    L.fma(I[11], x[2], L.fma(I[10], x[1], L.mul(I[9], x[0]))),
+                    L.fma(I[14], x[2], L.fma(I[13], x[1], L.mul(I[12], x[0]))))
 
     @wp.func
-    def transpose33(A: lane33):
-        return wp.matrix_from_rows(A[0], A[3], A[6], A[1], A[4], A[7], A[2], A[5], A[8])
-
-    @wp.func
-    def skew33(r: lane3):
-        """[r]x, so that [r]x a = r x a."""
-        zero = lane()
-        return wp.matrix_from_rows(zero, -r[2], r[1], r[2], zero, -r[0], -r[1], r[0], zero)
+    def sym_rotate(I: lane_inertia, o: int, R: lane33, out: lane_inertia):
+        """out with its symmetric block at offset o set to R S R^T, S the block of I at o:
+        (R S R^T)_ij = r_i . (S r_j) for the rows r_i of R."""
+        r0 = rows3(R, 0)
+        r1 = rows3(R, 1)
+        r2 = rows3(R, 2)
+        t0 = L.sym_apply(I, o, r0)
+        t1 = L.sym_apply(I, o, r1)
+        t2 = L.sym_apply(I, o, r2)
+        result = out
+        result[o] = L.dot3(r0, t0)
+        result[o + 1] = L.dot3(r1, t1)
+        result[o + 2] = L.dot3(r2, t2)
+        result[o + 3] = L.dot3(r0, t1)
+        result[o + 4] = L.dot3(r0, t2)
+        result[o + 5] = L.dot3(r1, t2)
+        return result
 
     @wp.func
     def inertia_to_parent(rot: lane33, offset: lane3, I: lane_inertia):
         """X^T I X: a spatial inertia [[A, B], [B^T, M]] from the child's frame to the parent's.
         Rotated, A' = R A R^T, B' = R B R^T, M' = R M R^T; moved by r, M'' = M',
-        B'' = B' + [r]x M' and A'' = A' - B' [r]x + [r]x B''^T."""
-        rot_t = transpose33(rot)
-        A = L.matmul33(rot, L.matmul33(sym33(I, 0), rot_t))
-        B = L.matmul33(rot, L.matmul33(wp.matrix_from_rows(I[6], I[7], I[8], I[9], I[10], I[11],
-                                                           I[12], I[13], I[14]), rot_t))
-        M = L.matmul33(rot, L.matmul33(sym33(I, 15), rot_t))
-        r_x = skew33(offset)
-        B = B + L.matmul33(r_x, M)
-        A = A - L.matmul33(B - L.matmul33(r_x, M), r_x) + L.matmul33(r_x, transpose33(B))
-        out = lane_inertia()
-        for e in range(9):
-            out[6 + e] = B[e]
-        return set_sym33(set_sym33(out, 0, A), 15, M)
+        B'' = B' + [r]x M' and A'' = A' - B' [r]x + [r]x B''^T, i.e. column j of B'' is
+        B'_j + r x M'_j and A''_ij = A'_ij + (r x B'_row i)_j + (r x B''_row j)_i.
+        Written as 3-vector products so that few values are live at once (registers)."""
+        out = sym_rotate(I, 15, rot, sym_rotate(I, 0, rot, lane_inertia()))
+        # B' = R B R^T, row by row: B'_ij = r_i . (B r_j)
+        r0 = rows3(rot, 0)
+        r1 = rows3(rot, 1)
+        r2 = rows3(rot, 2)
+        u0 = block_apply(I, r0)
+        u1 = block_apply(I, r1)
+        u2 = block_apply(I, r2)
+        b0 = L.v3(L.dot3(r0, u0), L.dot3(r0, u1), L.dot3(r0, u2))  # row 0 of B'
+        b1 = L.v3(L.dot3(r1, u0), L.dot3(r1, u1), L.dot3(r1, u2))
+        b2 = L.v3(L.dot3(r2, u0), L.dot3(r2, u1), L.dot3(r2, u2))
+        # B'' columns: B'_j + r x M'_j (M' symmetric: its column j is its row j)
+        m0 = L.v3(out[15], out[18], out[19])
+        m1 = L.v3(out[18], out[16], out[20])
+        m2 = L.v3(out[19], out[20], out[17])
+        c0 = L.cross3(offset, m0)
+        c1 = L.cross3(offset, m1)
+        c2 = L.cross3(offset, m2)
+        n0 = L.v3(b0[0] + c0[0], b0[1] + c1[0], b0[2] + c2[0])  # rows of B''
+        n1 = L.v3(b1[0] + c0[1], b1[1] + c1[1], b1[2] + c2[1])
+        n2 = L.v3(b2[0] + c0[2], b2[1] + c1[2], b2[2] + c2[2])
+        x0 = L.cross3(offset, b0)
+        x1 = L.cross3(offset, b1)
+        x2 = L.cross3(offset, b2)
+        y0 = L.cross3(offset, n0)
+        y1 = L.cross3(offset, n1)
+        y2 = L.cross3(offset, n2)
+        out[0] = out[0] + x0[0] + y0[0]
+        out[1] = out[1] + x1[1] + y1[1]
+        out[2] = out[2] + x2[2] + y2[2]
+        out[3] = out[3] + x0[1] + y1[0]
+        out[4] = out[4] + x0[2] + y2[0]
+        out[5] = out[5] + x1[2] + y2[1]
+        for c in range(3):
+            out[6 + c] = n0[c]
+            out[9 + c] = n1[c]
+            out[12 + c] = n2[c]
+        return out
 
     @wp.func
     def body_inertia(m: ModelArrays, b: int):
@@ -203,54 +234,69 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         return w, v, bias_w, bias_v
 
     @wp.func
-    def articulated_body(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
-                         qd: wp.array2d(dtype=lane), s: LaneScratch):
-        """Passes 2 and 3 in body frames (module docstring); writes s.qdd."""
-        carry_inertia = lane_inertia()
-        carry_n = lane3()
-        carry_f = lane3()
-        for r in range(m.n_dof):
-            b = m.n_dof - 1 - r
-            w, v, bias_w, bias_v = velocity_product(m, g, b, qd, s)
-            inertia = body_inertia(m, b)
-            mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
-            force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
-            force_n = force_n - L.load3(s.f_n, g, b)
-            force_f = force_f - L.load3(s.f_f, g, b)
-            if p.chain_child[b] != 0:
-                inertia = inertia + carry_inertia
-                force_n = force_n + carry_n
-                force_f = force_f + carry_f
-            elif m.has_children[b] != 0:
-                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
-                force_n = force_n + L.load3(s.art_n, g, b)
-                force_f = force_f + L.load3(s.art_f, g, b)
-            s_top, s_bottom = motion_subspace(m, b)
-            U_top, U_bottom = L.inertia_apply(inertia, s_top, s_bottom)
-            d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom))
-            u = -L.dot3(s_top, force_n) - L.dot3(s_bottom, force_f)
-            if p.spring_mode != 0:
-                u = u + s.tau[g, b]
-            L.store3(s.u_top, g, b, U_top)
-            L.store3(s.u_bottom, g, b, U_bottom)
-            s.d_inv[g, b] = d_inv
-            s.u[g, b] = u
-            parent = m.parent[b]
-            if parent >= 0:
-                inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
-                pass_n, pass_f = L.inertia_apply(inertia_a, bias_w, bias_v)
-                u_d = L.mul(u, d_inv)
-                pass_n = force_n + pass_n + L.scale3(U_top, u_d)
-                pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
-                rot, offset = joint_transform(m, p, b, q[g, b])
-                inertia_a = inertia_to_parent(rot, offset, inertia_a)
-                pass_n, pass_f = force_to_parent(rot, offset, pass_n, pass_f)
-                if p.chain_child[parent] != 0:
-                    carry_inertia = inertia_a
-                    carry_n = pass_n
-                    carry_f = pass_f
-                else:
-                    add_to_parent(m, g, b, inertia_a, pass_n, pass_f, s)
+    def body_pass2(m: ModelArrays, p: LaneParams, g: int, b: int, q: wp.array2d(dtype=lane),
+                   qd: wp.array2d(dtype=lane), children_inertia: lane_inertia,
+                   children_n: lane3, children_f: lane3, s: LaneScratch):
+        """Pass 2 at body b, given the sum of its children's shares: stores U_b, 1/D_b, u_b and
+        returns b's share of its parent's sums, X^T I^a X and X^T p^a (for a root: unused)."""
+        w, v, bias_w, bias_v = velocity_product(m, g, b, qd, s)
+        inertia = body_inertia(m, b)
+        mom_top, mom_bottom = L.inertia_apply(inertia, w, v)
+        force_n, force_f = L.cross_force(w, v, mom_top, mom_bottom)
+        force_n = force_n - L.load3(s.f_n, g, b) + children_n
+        force_f = force_f - L.load3(s.f_f, g, b) + children_f
+        inertia = inertia + children_inertia
+        s_top, s_bottom = motion_subspace(m, b)
+        U_top, U_bottom = L.inertia_apply(inertia, s_top, s_bottom)
+        d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom))
+        u = -L.dot3(s_top, force_n) - L.dot3(s_bottom, force_f)
+        if p.spring_mode != 0:
+            u = u + s.tau[g, b]
+        L.store3(s.u_top, g, b, U_top)
+        L.store3(s.u_bottom, g, b, U_bottom)
+        s.d_inv[g, b] = d_inv
+        s.u[g, b] = u
+        inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
+        pass_n, pass_f = L.inertia_apply(inertia_a, bias_w, bias_v)
+        u_d = L.mul(u, d_inv)
+        pass_n = force_n + pass_n + L.scale3(U_top, u_d)
+        pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
+        rot, offset = joint_transform(m, p, b, q[g, b])
+        pass_n, pass_f = force_to_parent(rot, offset, pass_n, pass_f)
+        return inertia_to_parent(rot, offset, inertia_a), pass_n, pass_f
+
+    @wp.func
+    def articulated_inertias(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                             qd: wp.array2d(dtype=lane), s: LaneScratch):
+        """Pass 2 in body frames (module docstring): U, 1/D and u of every body into s.
+        Leaves to root, one chain at a time (bodies first..last, each the only child of the one
+        before it: p.chain_child), so that a link's share goes to its parent in registers with
+        no branch: the chain's tip takes its children's sums from s, the chain's base adds its
+        share to its parent's sums in s. (Handing over inside one loop over the bodies needs a
+        branch per body on the carried 27 numbers, which kept about 80 more registers live.)"""
+        last = m.n_dof - 1
+        while last >= 0:
+            first = last
+            while first > 0 and p.chain_child[first - 1] != 0:
+                first = first - 1
+            carry_inertia = lane_inertia()
+            carry_n = lane3()
+            carry_f = lane3()
+            if m.has_children[last] != 0:
+                carry_inertia = L.load_inertia(s.art_inertia, g, last)
+                carry_n = L.load3(s.art_n, g, last)
+                carry_f = L.load3(s.art_f, g, last)
+            for i in range(last - first + 1):
+                carry_inertia, carry_n, carry_f = body_pass2(m, p, g, last - i, q, qd,
+                                                             carry_inertia, carry_n, carry_f, s)
+            if m.parent[first] >= 0:
+                add_to_parent(m, g, first, carry_inertia, carry_n, carry_f, s)
+            last = first - 1
+
+    @wp.func
+    def accelerations(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                      qd: wp.array2d(dtype=lane), s: LaneScratch):
+        """Pass 3 in body frames (module docstring): qdd of every body into s.qdd."""
         prev_a_w = lane3()
         prev_a_v = lane3()
         for b in range(m.n_dof):
@@ -291,7 +337,11 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         tree_pass(m, p, g, q, qd, rest, s)
         if p.spring_mode != 0:
             apply_springs(m, p, g, q, qd, rest, s)
-        articulated_body(m, p, g, q, qd, s)
+        articulated_inertias(m, p, g, q, qd, s)
+        accelerations(m, p, g, q, qd, s)
 
     return SimpleNamespace(forward_dynamics=forward_dynamics, joint_transform=joint_transform,
-                           inertia_to_parent=inertia_to_parent)
+                           force_to_parent=force_to_parent, motion_to_child=motion_to_child,
+                           inertia_to_parent=inertia_to_parent, tree_pass=tree_pass,
+                           articulated_inertias=articulated_inertias,
+                           accelerations=accelerations)
