@@ -67,3 +67,19 @@ second)
     step "bench vs MuJoCo Warp (register cap ${cap:-default}), humanoid 131072 x 1000"
     ratio "cap_${cap:-default}_131072" 131072 ;;
 esac
+# third: the first call's headline figures again on another card (H100 if lent): the lane
+# kernels' own rates at the defaults, the humanoid on the world-frame kernel, the MuJoCo Warp
+# ratio at 65536 x 1000 (3 repeats) and 131072 x 1000.
+if [ "${1:-}" = third ]; then
+    nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $log
+    step "defaults: humanoid (link frame, cap 128), walker (world frame, no cap)"
+    lanes defaults --model humanoid --model humanoid-walk
+    step "humanoid on the world-frame kernel at cap 128"
+    WARP_EP_LINK_FRAME=0 WARP_EP_CUDA_MAX_REGISTERS=128 lanes world_cap128 --model humanoid
+    step "bench vs MuJoCo Warp at the defaults, humanoid 65536 x 1000, 3 repeats"
+    timeout 200 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
+        --device cuda --kernel simd --vs-mujoco --repeats 3 2>>$OUT/err.txt | grep -v "^Module" \
+        | sed 's/^{/{"variant": "defaults_r3", /' | tee -a $OUT/bench.jsonl
+    step "bench vs MuJoCo Warp at the defaults, humanoid 131072 x 1000"
+    ratio defaults_131072 131072
+fi
