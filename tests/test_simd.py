@@ -271,6 +271,20 @@ def test_bench_names_the_kernel_that_ran():
         bench_case("arm3", batch=20, steps=20, repeats=1, kernel="gpu")
 
 
+def test_bench_against_mujoco_gives_both_ratios():
+    """--vs-mujoco: the whole call's ratio and the launches' (like for like with MuJoCo's timed
+    steps), each against the same MuJoCo rate."""
+    pytest.importorskip("mujoco")
+    from warp_ep.bench import bench_case
+
+    case = bench_case("arm3", batch=16, steps=20, repeats=1, vs_mujoco=True)
+    rate = case["mujoco_instance_steps_per_s"]
+    assert case["mujoco_engine"] == "rollout" and rate > 0
+    assert case["ratio"] == pytest.approx(case["instance_steps_per_s"] / rate)
+    assert case["kernel_ratio"] == pytest.approx(case["kernel_instance_steps_per_s"] / rate)
+    assert case["kernel_ratio"] > case["ratio"]
+
+
 @pytest.mark.parametrize("width", [4, 16])
 def test_other_lane_widths_give_the_width_8_accelerations(width):
     q, qd, rest, K, B = random_states(HUMANOID, 21, seed=9)

@@ -17,7 +17,9 @@ applies and was measured faster, e.g. the fixed-base humanoid in float32 with Eu
 else the scalar kernel). Besides the whole call, ``kernel_seconds`` times only the time-stepping
 launches (device synchronised before and after each), so that ``kernel_instance_steps_per_s``
 separates the kernel's rate from the set-up (rest lengths, uploads, read-back, energy of the
-recorded frames), which dominates short GPU runs.
+recorded frames), which dominates short GPU runs. With ``vs_mujoco``, ``ratio`` sets the whole
+call against MuJoCo and ``kernel_ratio`` the time-stepping launches, the like-for-like figure:
+MuJoCo's rate times its steps alone (rollout's or MuJoCo Warp's set-up is not in its timed loop).
 """
 
 from __future__ import annotations
@@ -142,7 +144,10 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
                                      integrator=mj_integrator, ground=result["contacts"])
         result.update({"mujoco_engine": engine, "mujoco_integrator": mj_integrator,
                        "mujoco_instance_steps_per_s": rate,
-                       "ratio": result["instance_steps_per_s"] / rate})
+                       "ratio": result["instance_steps_per_s"] / rate,
+                       # like for like with MuJoCo's figure, which times only its steps
+                       # (its model and state set-up are outside the timed loop)
+                       "kernel_ratio": result["kernel_instance_steps_per_s"] / rate})
     return result
 
 
