@@ -444,33 +444,35 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
 
     @wp.func
     def articulated_body_chained(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
-        """articulated_body at one lane per thread (CUDA, DRAM-bound): where body b + 1 is b's
-        only child (p.chain_child[b], a link of a chain), pass 2 hands b + 1's share of I^A_b and
-        p^A_b to b, and pass 3 b's acceleration to b + 1, in registers instead of through s.
-        The same arithmetic in the same order (tests/test_simd.py holds one lane to eight)."""
-        carry_inertia = lane_inertia()
-        carry_n = lane3()
-        carry_f = lane3()
-        for r in range(m.n_dof):
-            b = m.n_dof - 1 - r
-            inertia, force_n, force_f = own_articulated(m, g, b, s)
-            if p.chain_child[b] != 0:
-                inertia = inertia + carry_inertia
-                force_n = force_n + carry_n
-                force_f = force_f + carry_f
-            elif m.has_children[b] != 0:
-                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
-                force_n = force_n + L.load3(s.art_n, g, b)
-                force_f = force_f + L.load3(s.art_f, g, b)
-            inertia_a, pass_n, pass_f = hand_to_parent(m, g, b, inertia, force_n, force_f, s)
-            parent = m.parent[b]
-            if parent >= 0:
-                if p.chain_child[parent] != 0:
-                    carry_inertia = inertia_a
-                    carry_n = pass_n
-                    carry_f = pass_f
-                else:
-                    add_to_parent(m, g, b, inertia_a, pass_n, pass_f, s)
+        """articulated_body at one lane per thread (CUDA): where body b + 1 is b's only child
+        (p.chain_child[b], a link of a chain), pass 2 hands b + 1's share of I^A_b and p^A_b to
+        b, and pass 3 b's acceleration to b + 1, in registers instead of through s. Pass 2 runs
+        one chain at a time (bodies first..last, each the only child of the one before): the
+        tip takes its children's sums from s, the base adds its share to its parent's in s,
+        and inside the chain the hand-over needs no branch per body (in one loop over the
+        bodies, the branch on the 27 carried numbers kept about 80 more registers live;
+        simd_link.py does the same). The same arithmetic in the same order
+        (tests/test_simd.py holds one lane to eight)."""
+        last = m.n_dof - 1
+        while last >= 0:
+            first = last
+            while first > 0 and p.chain_child[first - 1] != 0:
+                first = first - 1
+            carry_inertia = lane_inertia()
+            carry_n = lane3()
+            carry_f = lane3()
+            if m.has_children[last] != 0:
+                carry_inertia = L.load_inertia(s.art_inertia, g, last)
+                carry_n = L.load3(s.art_n, g, last)
+                carry_f = L.load3(s.art_f, g, last)
+            for i in range(last - first + 1):
+                b = last - i
+                inertia, force_n, force_f = own_articulated(m, g, b, s)
+                carry_inertia, carry_n, carry_f = hand_to_parent(
+                    m, g, b, inertia + carry_inertia, force_n + carry_n, force_f + carry_f, s)
+            if m.parent[first] >= 0:
+                add_to_parent(m, g, first, carry_inertia, carry_n, carry_f, s)
+            last = first - 1
         prev_a_w = lane3()
         prev_a_v = lane3()
         for b in range(m.n_dof):

@@ -83,3 +83,16 @@ if [ "${1:-}" = third ]; then
     step "bench vs MuJoCo Warp at the defaults, humanoid 131072 x 1000"
     ratio defaults_131072 131072
 fi
+# walker: the world-frame kernel with pass 2 one chain at a time (197 -> 160 registers, 64 B
+# spilled at cap 128 instead of 248): the walker uncapped and at cap 128, then the CUDA lane
+# parity tests (humanoid on the link frame, walker on the world frame).
+if [ "${1:-}" = walker ]; then
+    nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $log
+    for cap in 0 128; do
+        step "walker on the world-frame kernel at cap $cap"
+        WARP_EP_CUDA_MAX_REGISTERS=$cap lanes world_cap$cap --model humanoid-walk
+    done
+    step "CUDA lane parity tests"
+    timeout 100 python3 -m pytest -o addopts="" -q -m cuda tests/test_cuda.py -k "lane_kernel or layouts" \
+        -p no:cacheprovider 2>&1 | grep -v "^Module" | tail -15 >> $log
+fi
