@@ -24,14 +24,12 @@ from .step import DIVERGED, FALLEN, RUNNING
 #: the link-frame kernel (simd_link.py: models without ground contact) and the world-frame one
 #: (simd.py: models with ground contact, a fall test or springs across several joints). Fewer
 #: registers let more warps share an SM (an H100 SM has 65536: 2 blocks of 256 threads at <= 128
-#: each, 1 above) at the price of spills. Measured on an H100 for the world-frame kernel
-#: (docs/performance.md, "Session 7"), humanoid / walker at 131072 x 4000 steps, M/s: no cap (197
-#: registers) 95.8 / 76.7; 168: 91.5 / 73.5; 128 (248 B spilled) 102.9 / 72.7. The walker's
-#: contact pass gains more from the chain hand-over's registers than it loses in occupancy, so
-#: the world-frame kernel keeps them; the humanoid now takes the link-frame kernel, whose cap
-#: is the world-frame kernel's best for the humanoid until measured on its own.
+#: each, 1 above) at the price of spills. Measured on an H100 (docs/performance.md, "Session 8"),
+#: 131072 x 4000 steps, M/s: humanoid on the link frame, cap 128 (80 B spilled) 167.9; walker on
+#: the world frame, no cap (160 registers) 82.6, cap 128 (64 B spilled) 88.6. (Session 7, before
+#: pass 2 ran one chain at a time, the walker was best uncapped: 76.7 against 72.7.)
 CUDA_MAX_REGISTERS = 128
-CUDA_MAX_REGISTERS_WORLD = 0
+CUDA_MAX_REGISTERS_WORLD = 128
 
 
 def cuda_register_cap(world_frame: bool = False) -> int:

@@ -368,17 +368,17 @@ def test_chain_handover_off_gives_the_same_accelerations(monkeypatch, link_frame
 
 
 def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch):
-    """The one-lane time steps' register caps on CUDA (128 for the link-frame kernel, none for
+    """The one-lane time steps' register caps on CUDA (128 for the link-frame kernel and for
     the world-frame one that the contact models take: measured best on an H100); the variable
     overrides both, and a bad value is refused by name before any kernel is built."""
     from warp_ep.kernels import get_simd_kernels, simd_step
 
     monkeypatch.delenv("WARP_EP_CUDA_MAX_REGISTERS", raising=False)
     assert simd_step.cuda_register_cap() == simd_step.CUDA_MAX_REGISTERS == 128
-    assert simd_step.cuda_register_cap(world_frame=True) == simd_step.CUDA_MAX_REGISTERS_WORLD == 0
+    assert simd_step.cuda_register_cap(world_frame=True) == simd_step.CUDA_MAX_REGISTERS_WORLD == 128
     K = get_simd_kernels(1)  # (built without the variable: the defaults)
     assert K.step.simulate.options["cuda_max_registers"] == 128
-    assert "cuda_max_registers" not in K.step_world.simulate.options
+    assert K.step_world.simulate.options["cuda_max_registers"] == 128
     assert K.step_world.simulate.module.name == K.step.simulate.module.name + "_world"
     assert get_simd_kernels(8).step_world is get_simd_kernels(8).step  # 8 lanes: one module
     for value, cap in (("0", 0), ("96", 96), ("255", 255)):
@@ -392,7 +392,7 @@ def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch)
 
 def test_the_contact_models_time_step_is_the_world_frame_kernel(monkeypatch):
     """At one lane per thread (CUDA) a model with ground contact takes the world-frame time step
-    (module ``_world``: the width-8 source, another register cap); run here in the GPU's width
+    (module ``_world``: the width-8 source); run here in the GPU's width
     and layout it gives the width-8 walk bit for bit, and the link-frame kernel is not used."""
     import warp_ep.simd as simd_module
     from warp_ep.kernels import get_simd_kernels

@@ -4,8 +4,8 @@
 # world-frame kernel it replaces, in one call, the most wanted first (a machine taken back
 # mid-call still leaves the first answers in $OUT).
 #   bash tests/gpu/session9.sh first   (~400 s) the lane kernels' own rates, 131072 x 4000
-#        steps: humanoid (link frame, cap 128) and walker (world frame, no cap) at the
-#        defaults; the humanoid on the world-frame kernel at its session-7 best (cap 128,
+#        steps: humanoid (link frame, cap 128) and walker (world frame; no cap until the
+#        fourth call, 128 since) at the defaults; the humanoid on the world-frame kernel at its session-7 best (cap 128,
 #        WARP_EP_LINK_FRAME=0); the link frame at caps 0 and 80; where the whole call's fixed
 #        cost goes (tests/gpu/fixed_cost.py); the MuJoCo Warp ratio at the defaults (65536 x
 #        1000, same process; MuJoCo Warp compiles cold, ~90 s); Nsight Compute's stall reasons
