@@ -19,6 +19,7 @@ from test_simd import _arm_with_an_antagonist, random_states
 
 HUMANOID = get_model("humanoid")
 ARM = get_model("arm3")
+WALKER = get_model("humanoid-walk")
 K1 = get_simd_kernels(1)
 L1 = K1.lanes
 
@@ -77,11 +78,14 @@ def test_inertia_to_parent_is_the_spatial_force_transform():
 
 
 @pytest.mark.parametrize("model, spring_mode", [(HUMANOID, "muscle"), (ARM, "muscle"),
-                                                (ARM, "joint")])
+                                                (ARM, "joint"), (WALKER, "muscle")])
 def test_link_frame_accelerations_match_the_float64_aba(model, spring_mode):
     """qdd of random states: the link-frame kernel within the float32 scalar ABA's error of the
     float64 ABA (for the humanoid it is more accurate than the world-frame kernels, whose
-    inertias about the world origin lose digits)."""
+    inertias about the world origin lose digits). The walker off the ground (its planar base:
+    two prismatic slides and a hinge) holds the prismatic joints to it."""
+    if model is WALKER:
+        assert (np.asarray(model.joint_type) == 1).sum() == 2
     q, qd, rest, K, B = random_states(model, 13, seed=2)
     if spring_mode == "joint":
         rest = q[:, model.spring_dof] + 0.1
