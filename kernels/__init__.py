@@ -11,8 +11,9 @@ static boxes), ``dynamics`` (ABA, Eq. 7), ``statics``
 (rest lengths, gravity), ``gait`` (state-dependent walking EPs), ``step`` (EP schedule and
 ramp, Eq. 8, integrators, recorder),
 ``planning`` (Eq. 1-3). The CPU SIMD fast path (float32, W instances per thread) is built by
-:func:`get_simd_kernels` from ``lanes`` (lane algebra), ``simd`` (lane dynamics), ``simd_gait``
-(lane balance rule) and ``simd_step`` (lane time step).
+:func:`get_simd_kernels` from ``lanes`` (lane algebra), ``simd`` (lane dynamics), ``simd_link``
+(the one-lane CUDA dynamics in link coordinates), ``simd_gait`` (lane balance rule) and
+``simd_step`` (lane time step).
 """
 
 

@@ -15,7 +15,9 @@ Per step, with the same equations as the scalar kernel (see those files for thei
 forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
 c_b = v_b x S_b qd_b; spring forces (Eq. 6) as world spatial forces; the world-frame ABA
 (dynamics.py) with each articulated inertia stored as its 21 independent entries; then
-qd += dt qdd, q += dt qd.
+qd += dt qdd, q += dt qd. At one lane per thread (CUDA), models without ground contact, fall test
+or walking rule take the same dynamics in link coordinates instead (simd_link.py), which moves
+fewer numbers per body through the scratch; everything else here is shared by both.
 
 Lanes never mix: every operation is elementwise over the W instances, so a NaN in one lane
 stays there. A lane that diverges is flagged DIVERGED, its state is frozen at the diverged values
