@@ -445,27 +445,6 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             L.store3(s.acc_v, g, b, a_v)
 
     @wp.func
-    def chain_first(p: LaneParams, last: int):
-        """The first body of the chain that ends at body ``last``: bodies first..last, each the
-        only child of the one before it (p.chain_child)."""
-        first = last
-        while first > 0 and p.chain_child[first - 1] != 0:
-            first = first - 1
-        return first
-
-    @wp.func
-    def children_sums(m: ModelArrays, g: int, b: int, s: LaneScratch):
-        """The sums of body b's children's shares of I^A_b and p^A_b, from s (zero for a leaf)."""
-        inertia = lane_inertia()
-        force_n = lane3()
-        force_f = lane3()
-        if m.has_children[b] != 0:
-            inertia = L.load_inertia(s.art_inertia, g, b)
-            force_n = L.load3(s.art_n, g, b)
-            force_f = L.load3(s.art_f, g, b)
-        return inertia, force_n, force_f
-
-    @wp.func
     def articulated_body_chained(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
         """articulated_body at one lane per thread (CUDA): where body b + 1 is b's only child
         (p.chain_child[b], a link of a chain), pass 2 hands b + 1's share of I^A_b and p^A_b to
@@ -478,8 +457,16 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         (tests/test_simd.py holds one lane to eight)."""
         last = m.n_dof - 1
         while last >= 0:
-            first = chain_first(p, last)
-            carry_inertia, carry_n, carry_f = children_sums(m, g, last, s)
+            first = last
+            while first > 0 and p.chain_child[first - 1] != 0:
+                first = first - 1
+            carry_inertia = lane_inertia()
+            carry_n = lane3()
+            carry_f = lane3()
+            if m.has_children[last] != 0:
+                carry_inertia = L.load_inertia(s.art_inertia, g, last)
+                carry_n = L.load3(s.art_n, g, last)
+                carry_f = L.load3(s.art_f, g, last)
             for i in range(last - first + 1):
                 b = last - i
                 inertia, force_n, force_f = own_articulated(m, g, b, s)
@@ -529,7 +516,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             articulated_body(m, g, s)
 
     link = make_simd_link(L, ModelArrays, LaneParams, LaneScratch, LaneContact, spring_force,
-                          add_to_parent, apply_springs, chain_first, children_sums)
+                          add_to_parent, apply_springs)
 
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,

@@ -40,11 +40,9 @@ import warp as wp
 
 
 def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, LaneContact,
-                   spring_force, add_to_parent, apply_springs, chain_first,
-                   children_sums) -> SimpleNamespace:
+                   spring_force, add_to_parent, apply_springs) -> SimpleNamespace:
     """The link-frame forward dynamics over lanes (any width; warp_ep/simd.py runs it at one
-    lane per thread), built on simd.py's structs and its spring, chain and accumulation
-    helpers."""
+    lane per thread), built on simd.py's structs and its spring and accumulation helpers."""
     f32 = wp.float32
     lane, lane3, lane33, lane_inertia = L.lane, L.lane3, L.lane33, L.lane_inertia
 
@@ -278,8 +276,16 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         branch per body on the carried 27 numbers, which kept about 80 more registers live.)"""
         last = m.n_dof - 1
         while last >= 0:
-            first = chain_first(p, last)
-            carry_inertia, carry_n, carry_f = children_sums(m, g, last, s)
+            first = last
+            while first > 0 and p.chain_child[first - 1] != 0:
+                first = first - 1
+            carry_inertia = lane_inertia()
+            carry_n = lane3()
+            carry_f = lane3()
+            if m.has_children[last] != 0:
+                carry_inertia = L.load_inertia(s.art_inertia, g, last)
+                carry_n = L.load3(s.art_n, g, last)
+                carry_f = L.load3(s.art_f, g, last)
             for i in range(last - first + 1):
                 carry_inertia, carry_n, carry_f = body_pass2(m, p, g, last - i, q, qd,
                                                              carry_inertia, carry_n, carry_f, s)
