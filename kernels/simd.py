@@ -521,7 +521,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
                            forward_dynamics=forward_dynamics, forward_kinematics=forward_kinematics,
-                           link_forward_dynamics=link.forward_dynamics, link=link,
+                           link=link,
                            body_velocities=body_velocities, world_point=world_point,
                            body_momentum=body_momentum, gait=gait,
                            module=module)

@@ -340,8 +340,5 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         articulated_inertias(m, p, g, q, qd, s)
         accelerations(m, p, g, q, qd, s)
 
-    return SimpleNamespace(forward_dynamics=forward_dynamics, joint_transform=joint_transform,
-                           force_to_parent=force_to_parent, motion_to_child=motion_to_child,
-                           inertia_to_parent=inertia_to_parent, tree_pass=tree_pass,
-                           articulated_inertias=articulated_inertias,
-                           accelerations=accelerations)
+    # inertia_to_parent: also for tests/test_simd_link.py, which holds it to X^T I X
+    return SimpleNamespace(forward_dynamics=forward_dynamics, inertia_to_parent=inertia_to_parent)

@@ -56,7 +56,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     if link_frame and W != 1:
         raise ValueError("the link-frame time step is built at one lane per thread only")
     module = simd.module + ("_world" if W == 1 and not link_frame else "")
-    dynamics = simd.link_forward_dynamics if link_frame else simd.forward_dynamics
+    dynamics = simd.link.forward_dynamics if link_frame else simd.forward_dynamics
     f32 = wp.float32
     lane, ilane = L.lane, L.ilane
     ModelArrays = st.ModelArrays

@@ -238,12 +238,9 @@ def uses_link_frame(model, spring_mode: str, *, ground=None, fall_body=None, gai
     if chosen == "0" or ground is not None or fall_body is not None or gait is not None:
         return False
     if spring_mode != "muscle":
-        return True
-    parent = np.asarray(model.parent)
-    body_b, body_a = np.asarray(model.spring_body_b), np.asarray(model.spring_body_a)
-    joins_parent = (body_b >= 0) & (body_a == parent[np.maximum(body_b, 0)])
-    one_per_body = len(set(body_b.tolist())) == len(body_b)
-    return bool(joins_parent.all() and one_per_body)
+        return True  # joint springs act on qd and q alone (tau), in any frame
+    _body_spring, in_pass = _tree_pass_springs(model, spring_mode)
+    return bool(in_pass.all())
 
 
 def _set_floating_origin(p, model, L) -> None:
@@ -288,6 +285,14 @@ def _springs_in_tree_pass(model, spring_mode: str, device: str):
     """(body_spring [body], spring_in_pass [spring]): the muscle springs that simd.tree_pass
     applies, one per body, joining the body to its parent (the world for a root); the rest, and
     every joint spring, are applied by simd.apply_springs."""
+    body_spring, in_pass = _tree_pass_springs(model, spring_mode)
+    int32 = sim.warp().int32
+    return sim.to_device(body_spring, int32, device), sim.to_device(in_pass, int32, device)
+
+
+def _tree_pass_springs(model, spring_mode: str):
+    """_springs_in_tree_pass on the host (NumPy int32): the first muscle spring joining each
+    body to its parent is applied in the tree pass; no joint spring is."""
     body_spring = np.full(model.n_dof, -1, np.int32)
     in_pass = np.zeros(model.n_springs, np.int32)
     if spring_mode == "muscle":
@@ -295,8 +300,7 @@ def _springs_in_tree_pass(model, spring_mode: str, device: str):
             b, a = int(model.spring_body_b[k]), int(model.spring_body_a[k])
             if b >= 0 and a == int(model.parent[b]) and body_spring[b] < 0:
                 body_spring[b], in_pass[k] = k, 1
-    int32 = sim.warp().int32
-    return sim.to_device(body_spring, int32, device), sim.to_device(in_pass, int32, device)
+    return body_spring, in_pass
 
 
 def _joint_rot_identity(model, device: str):
