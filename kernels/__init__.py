@@ -75,24 +75,29 @@ SIMD_WIDTHS = (1, 2, 4, 8, 16)  # 8 on the CPU, 1 on a GPU (warp_ep/simd.py)
 
 
 @lru_cache(maxsize=None)
-def get_simd_kernels(width: int = 8) -> SimpleNamespace:
-    """The lane fast path's algebra, structs and kernels for ``width`` lanes (float32); the same
-    module compiles for the CPU and for CUDA."""
+def get_simd_kernels(width: int = 8, precision: str = "float32") -> SimpleNamespace:
+    """The lane path's algebra, structs and kernels for ``width`` lanes of ``precision``; the
+    same module compiles for the CPU and for CUDA."""
     if width not in SIMD_WIDTHS:
         raise ValueError(f"SIMD width must be one of {SIMD_WIDTHS}, got {width!r}")
-    lanes = make_lanes(width)
-    structs = get_kernels("float32").structs
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
+    lanes = make_lanes(width, precision)
+    structs = get_kernels(precision).structs
     simd = make_simd(lanes, structs)
-    if width == 1:
-        # one lane per thread (CUDA): the link-frame ABA where the model allows it
-        # (warp_ep/simd.py decides), the world-frame one for the rest, each its own module
-        step = make_simd_step(lanes, structs, simd, link_frame=True)
-        step_world = make_simd_step(lanes, structs, simd)
-    else:
-        step = step_world = make_simd_step(lanes, structs, simd)
     frames = make_simd_frames(lanes, structs, simd)
-    return SimpleNamespace(width=width, lanes=lanes, simd=simd, gait=simd.gait, step=step,
-                           step_world=step_world, frames=frames)
+
+    @lru_cache(maxsize=None)
+    def time_step(link_frame: bool = False, integrator: str = "euler") -> SimpleNamespace:
+        """The time step's kernels: at one lane per thread (CUDA) over the link-frame ABA where
+        the model allows it (warp_ep/simd.py decides), else the world-frame one; each
+        (frame, integrator) its own Warp module, compiled on first use."""
+        return make_simd_step(lanes, structs, simd, link_frame=link_frame and width == 1,
+                              integrator=integrator)
+
+    return SimpleNamespace(width=width, precision=precision, lanes=lanes, simd=simd,
+                           gait=simd.gait, step=time_step(width == 1),
+                           step_world=time_step(False), time_step=time_step, frames=frames)
 
 
 __all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED",

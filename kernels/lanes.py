@@ -1,6 +1,6 @@
-"""Lane algebra: float32 arithmetic on W instances at once, for the lane fast path.
+"""Lane algebra: arithmetic on W instances at once, in float32 or float64.
 
-A *lane* is a ``wp.types.vector(W, float32)`` holding one number of W different instances;
+A *lane* is a ``wp.types.vector(W, real)`` holding one number of W different instances;
 elementwise Warp operations on it (``+``, ``-``, scalar ``*``, ``wp.cw_mul``, ``wp.cw_div``,
 ``wp.abs``, ``wp.min``, ``wp.max``) compile to loops of fixed length W that the CPU compiler turns
 into SIMD instructions, so one Warp thread advances W instances with the same instruction
@@ -23,7 +23,8 @@ FMA instructions, and the sums of products below (dot products, rotations, inert
 are most of the arithmetic (``fma`` made the humanoid step about 12 % faster,
 docs/performance.md).
 
-Everything comes from :func:`make_lanes`, called once per width.
+Everything comes from :func:`make_lanes`, called once per (width, precision). In float64
+:func:`sincos` is the C library's per lane (the polynomials above are sized for float32).
 """
 
 
@@ -44,29 +45,32 @@ TWO_PI_LO = 0.0019353071795864769
 ROUND_MAGIC = 12582912.0  # 1.5 * 2^23: (y + M) - M rounds a float32 |y| < 2^22 to an integer
 
 
-def make_lanes(width: int) -> SimpleNamespace:
+REALS = {"float32": (wp.float32, "float", "fmaf"), "float64": (wp.float64, "double", "fma")}
+
+
+def make_lanes(width: int, precision: str = "float32") -> SimpleNamespace:
     W = int(width)
-    f32 = wp.float32
-    lane = wp.types.vector(W, f32)
+    real, c_type, c_fma = REALS[precision]
+    lane = wp.types.vector(W, real)
     ilane = wp.types.vector(W, wp.int32)
-    lane3 = wp.types.matrix((3, W), f32)
-    lane33 = wp.types.matrix((9, W), f32)
-    lane_inertia = wp.types.matrix((21, W), f32)
-    vec3 = wp.types.vector(3, f32)
-    mat33 = wp.types.matrix((3, 3), f32)
+    lane3 = wp.types.matrix((3, W), real)
+    lane33 = wp.types.matrix((9, W), real)
+    lane_inertia = wp.types.matrix((21, W), real)
+    vec3 = wp.types.vector(3, real)
+    mat33 = wp.types.matrix((3, 3), real)
 
     @wp.func
     def mul(a: lane, b: lane):
         return wp.cw_mul(a, b)
 
-    # CPU: the lane as a clang vector of W floats, one packed FMA instruction (vfmadd on AVX);
-    # CUDA (nvcc has no clang vector extension): fmaf per lane, one FFMA instruction each
+    # CPU: the lane as a clang vector of W reals, one packed FMA instruction (vfmadd on AVX);
+    # CUDA (nvcc has no clang vector extension): fmaf / fma per lane, one FFMA / DFMA each
     @wp.func_native(f"""
-    wp::vec_t<{W}, wp::float32> out;
+    wp::vec_t<{W}, wp::{precision}> out;
     #if defined(__CUDA_ARCH__)
-    for (int l = 0; l < {W}; ++l) out.c[l] = fmaf(a.c[l], b.c[l], c.c[l]);
+    for (int l = 0; l < {W}; ++l) out.c[l] = {c_fma}(a.c[l], b.c[l], c.c[l]);
     #else
-    typedef float packed __attribute__((ext_vector_type({W})));
+    typedef {c_type} packed __attribute__((ext_vector_type({W})));
     packed pa, pb, pc;
     __builtin_memcpy(&pa, a.c, sizeof(pa));
     __builtin_memcpy(&pb, b.c, sizeof(pb));
@@ -88,27 +92,39 @@ def make_lanes(width: int) -> SimpleNamespace:
         return out
 
     @wp.func
-    def sincos(x: lane):
+    def sincos_poly(x: lane):
         """sin x, cos x: reduce x to y in [-pi, pi] (y = x - 2 pi k, k = round(x / 2 pi)), take
         h = y / 2 by polynomials, then sin y = 2 sin h cos h, cos y = (cos h - sin h)(cos h +
         sin h). Accurate to a few float32 ulps for |x| < 2^22."""
-        k = (x * f32(1.0 / 6.283185307179586) + lane(f32(ROUND_MAGIC))) - lane(f32(ROUND_MAGIC))
-        h = ((x - k * f32(TWO_PI_HI)) - k * f32(TWO_PI_LO)) * f32(0.5)
+        k = (x * real(1.0 / 6.283185307179586) + lane(real(ROUND_MAGIC))) - lane(real(ROUND_MAGIC))
+        h = ((x - k * real(TWO_PI_HI)) - k * real(TWO_PI_LO)) * real(0.5)
         h2 = mul(h, h)
-        s = lane(f32(SIN5))
-        s = lane(f32(SIN4)) + mul(h2, s)
-        s = lane(f32(SIN3)) + mul(h2, s)
-        s = lane(f32(SIN2)) + mul(h2, s)
-        s = lane(f32(SIN1)) + mul(h2, s)
-        s = mul(h, lane(f32(SIN0)) + mul(h2, s))
-        c = lane(f32(COS6))
-        c = lane(f32(COS5)) + mul(h2, c)
-        c = lane(f32(COS4)) + mul(h2, c)
-        c = lane(f32(COS3)) + mul(h2, c)
-        c = lane(f32(COS2)) + mul(h2, c)
-        c = lane(f32(COS1)) + mul(h2, c)
-        c = lane(f32(COS0)) + mul(h2, c)
-        return f32(2.0) * mul(s, c), mul(c - s, c + s)
+        s = lane(real(SIN5))
+        s = lane(real(SIN4)) + mul(h2, s)
+        s = lane(real(SIN3)) + mul(h2, s)
+        s = lane(real(SIN2)) + mul(h2, s)
+        s = lane(real(SIN1)) + mul(h2, s)
+        s = mul(h, lane(real(SIN0)) + mul(h2, s))
+        c = lane(real(COS6))
+        c = lane(real(COS5)) + mul(h2, c)
+        c = lane(real(COS4)) + mul(h2, c)
+        c = lane(real(COS3)) + mul(h2, c)
+        c = lane(real(COS2)) + mul(h2, c)
+        c = lane(real(COS1)) + mul(h2, c)
+        c = lane(real(COS0)) + mul(h2, c)
+        return real(2.0) * mul(s, c), mul(c - s, c + s)
+
+    @wp.func
+    def sincos_libm(x: lane):
+        """sin x, cos x per lane by the C library (float64: to double precision)."""
+        s = lane()
+        c = lane()
+        for l in range(W):
+            s[l] = wp.sin(x[l])
+            c[l] = wp.cos(x[l])
+        return s, c
+
+    sincos = sincos_poly if precision == "float32" else sincos_libm
 
     # ---- scratch storage: one lane per array element ---------------------------------------
     # Scratch arrays are [group, body, component] of lanes, so that on a GPU (one lane, group
@@ -210,9 +226,9 @@ def make_lanes(width: int) -> SimpleNamespace:
     @wp.func
     def identity33():
         R = lane33()
-        R[0] = lane(f32(1.0))
-        R[4] = lane(f32(1.0))
-        R[8] = lane(f32(1.0))
+        R[0] = lane(real(1.0))
+        R[4] = lane(real(1.0))
+        R[8] = lane(real(1.0))
         return R
 
     @wp.func
@@ -277,14 +293,14 @@ def make_lanes(width: int) -> SimpleNamespace:
         """Rodrigues, R = I cos a + sin a [k]x + (1 - cos a) k k^T for a unit axis k shared by
         all lanes, from c = cos a and s = sin a: R_rc = k_r k_c + c (delta_rc - k_r k_c)
         + s [k]x_rc."""
-        skew = mat33(f32(0.0), -k[2], k[1], k[2], f32(0.0), -k[0], -k[1], k[0], f32(0.0))
+        skew = mat33(real(0.0), -k[2], k[1], k[2], real(0.0), -k[0], -k[1], k[0], real(0.0))
         R = lane33()
         for r in range(3):
             for col in range(3):
                 kk = k[r] * k[col]
-                delta = f32(0.0)
+                delta = real(0.0)
                 if r == col:
-                    delta = f32(1.0)
+                    delta = real(1.0)
                 R[3 * r + col] = lane(kk) + c * (delta - kk) + s * skew[r, col]
         return R
 
@@ -347,7 +363,7 @@ def make_lanes(width: int) -> SimpleNamespace:
         return out
 
     @wp.func
-    def rigid_inertia(mass: f32, com: lane3, R: lane33, inertia_local: mat33):
+    def rigid_inertia(mass: real, com: lane3, R: lane33, inertia_local: mat33):
         """Spatial inertia at the world origin of a body with world COM ``com``, rotation R and
         body-frame inertia about its COM ``inertia_local``: Ic = R I_local R^T and
         I = [[Ic + m (|c|^2 1 - c c^T), m [c]x], [m [c]x^T, m 1]]
@@ -380,7 +396,7 @@ def make_lanes(width: int) -> SimpleNamespace:
         return I
 
     return SimpleNamespace(
-        width=W, lane=lane, ilane=ilane, lane3=lane3, lane33=lane33, lane_inertia=lane_inertia,
+        width=W, precision=precision, real=real, lane=lane, ilane=ilane, lane3=lane3, lane33=lane33, lane_inertia=lane_inertia,
         Comp=Comp, load3=load3, store3=store3, load33=load33, store33=store33,
         load_inertia=load_inertia, store_inertia=store_inertia,
         vec3=vec3, mat33=mat33, mul=mul, fma=fma, sqrt=sqrt, sincos=sincos, v3=v3,

@@ -38,10 +38,11 @@ from .simd_link import make_simd_link
 
 def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
     W = L.width
-    f32 = wp.float32
+    real = L.real
     lane, ilane, lane3, lane33, lane_inertia = L.lane, L.ilane, L.lane3, L.lane33, L.lane_inertia
-    ModelArrays = st.ModelArrays  # the float32 model struct of the scalar kernels
-    module = f"warp_ep_simd{W}"
+    ModelArrays = st.ModelArrays  # the model struct of the scalar kernels, same precision
+    # one Warp module per (width, precision); float32 keeps the plain name
+    module = f"warp_ep_simd{W}" + ("" if L.precision == "float32" else "_" + L.precision)
 
     @wp.struct
     class LaneScratch:
@@ -68,6 +69,11 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         f_f: L.Comp
         tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
         qdd: wp.array2d(dtype=lane)
+        # RK4's stage state and weighted sums, [group, dof] (1 x 1 placeholders under Euler)
+        q_stage: wp.array2d(dtype=lane)
+        qd_stage: wp.array2d(dtype=lane)
+        sum_v: wp.array2d(dtype=lane)
+        sum_a: wp.array2d(dtype=lane)
 
     @wp.func
     def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
@@ -93,10 +99,10 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         n_eps: wp.array(dtype=ilane)
         switch_tol: wp.array(dtype=lane)
         spring_mode: int
-        dt: f32
-        max_speed: f32
+        dt: real
+        max_speed: real
         fall_body: int  # body whose origin height decides FALLEN (-1: never)
-        fall_height: f32
+        fall_height: real
         ep_hold_steps: wp.array2d(dtype=ilane)  # [group, ep] >0: switch after this many steps
         cycle_start: wp.array(dtype=ilane)  # EP after the last one (>= 0: a cyclic gait)
         push_contact: wp.array2d(dtype=ilane)  # [group, ep] touchdown that fires a push
@@ -104,7 +110,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         push_amount: wp.array(dtype=lane)  # m added to that rest length during a push
         push_steps: wp.array(dtype=ilane)  # duration of a push, steps
         recentre_dof: int  # floating origin along this world slide (-1: none; step.py)
-        recentre_span: f32  # m, the origin moves by this much at a time
+        recentre_span: real  # m, the origin moves by this much at a time
         recentre_axis: L.vec3  # the slide's world axis
         gait: LaneGait  # state-dependent walking EPs (simd_gait.py; enabled = 0: none)
         chain_child: wp.array(dtype=wp.int32)  # [body] 1: body b + 1 is b's only child
@@ -246,7 +252,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         -F u with the tension F = K (l - l_r) + B dl/dt (Eq. 6), u = (b - a) / l."""
         delta = b - a
         length = L.sqrt(L.dot3(delta, delta))
-        unit = L.scale3(delta, wp.cw_div(lane(f32(1.0)), length))
+        unit = L.scale3(delta, wp.cw_div(lane(real(1.0)), length))
         length_rate = L.dot3(unit, vb - va)
         tension = L.mul(p.stiffness[g, k], length - rest[g, k]) + L.mul(p.damping[g, k],
                                                                           length_rate)
@@ -379,7 +385,7 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         S_top = L.load3(s.s_top, g, b)
         S_bottom = L.load3(s.s_bottom, g, b)
         U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
-        d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
+        d_inv = wp.cw_div(lane(real(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
         u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
         L.store3(s.u_top, g, b, U_top)
         L.store3(s.u_bottom, g, b, U_bottom)

@@ -17,20 +17,20 @@ import warp as wp
 
 def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point):
     W = L.width
-    f32 = wp.float32
+    real = L.real
     lane, ilane, lane3 = L.lane, L.ilane, L.lane3
 
     @wp.struct
     class LaneContact:
         enabled: int
         normal: L.vec3  # unit ground normal
-        offset: f32  # the plane n . x = offset
-        stiffness: f32  # k, N / m^1.5
-        damping: f32  # c_d, s / m
-        friction: f32  # mu
-        tangential_stiffness: f32  # k_t, N / m
-        tangential_damping: f32  # b_t, N s / m
-        sphere_scale: wp.array(dtype=f32)  # [sphere] factor on k, k_t, b_t
+        offset: real  # the plane n . x = offset
+        stiffness: real  # k, N / m^1.5
+        damping: real  # c_d, s / m
+        friction: real  # mu
+        tangential_stiffness: real  # k_t, N / m
+        tangential_damping: real  # b_t, N s / m
+        sphere_scale: wp.array(dtype=real)  # [sphere] factor on k, k_t, b_t
         anchor: wp.array2d(dtype=lane3)  # [group, sphere] anchored contact point
         anchored: wp.array2d(dtype=ilane)  # 1 while the sphere touches the ground
         normal_force: wp.array2d(dtype=lane)  # [group, sphere] last f_n, N
@@ -62,18 +62,18 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
         k_t = c.tangential_stiffness * scale
         n3 = L.broadcast3(c.normal)
         delta = lane(radius + c.offset) - L.dot3_const(c.normal, centre)
-        depth = wp.max(delta, lane(f32(0.0)))  # delta where in contact, else 0
+        depth = wp.max(delta, lane(real(0.0)))  # delta where in contact, else 0
         point = centre - n3 * radius
         v = L.point_velocity(L.load3(s.vel_w, g, body), L.load3(s.vel_v, g, body), point)
-        approach = lane(f32(1.0)) - c.damping * L.dot3_const(c.normal, v)
+        approach = lane(real(1.0)) - c.damping * L.dot3_const(c.normal, v)
         normal_force = wp.max(L.mul(L.mul(depth, L.sqrt(depth)), approach)
-                              * (scale * c.stiffness), lane(f32(0.0)))
+                              * (scale * c.stiffness), lane(real(0.0)))
         anchored = c.anchored[g, k]
         anchor = c.anchor[g, k]
         touching = ilane()
         touchdown = ilane()
         for l in range(W):
-            if delta[l] > f32(0.0):
+            if delta[l] > real(0.0):
                 touching[l] = 1
                 if anchored[l] == 0:
                     touchdown[l] = 1
@@ -87,7 +87,7 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
         limit = normal_force * c.friction
         size = L.sqrt(L.dot3(tangential, tangential))
         e_size = L.sqrt(L.dot3(elastic, elastic))
-        on_cone = lane(f32(1.0))  # factor putting tangential on the cone
+        on_cone = lane(real(1.0))  # factor putting tangential on the cone
         slide = lane()  # factor putting the anchor behind the point, on the cone
         slides = ilane()
         for l in range(W):
@@ -98,8 +98,8 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
                     slides[l] = touching[l]
         pushes = lane()  # 1 where f_n > 0: only those lanes get a force
         for l in range(W):
-            if normal_force[l] > f32(0.0):
-                pushes[l] = f32(1.0)
+            if normal_force[l] > real(0.0):
+                pushes[l] = real(1.0)
         force = L.scale3(L.scale3(n3, normal_force) + L.scale3(tangential, on_cone), pushes)
         if update != 0:
             anchor = select3(slides, point + L.scale3(elastic, slide), anchor)

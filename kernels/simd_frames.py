@@ -23,7 +23,7 @@ import warp as wp
 
 
 def make_simd_frames(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace):
-    f32 = wp.float32
+    real = L.real
     lane = L.lane
     ModelArrays = st.ModelArrays
     LaneParams, LaneScratch = simd.LaneParams, simd.LaneScratch
@@ -41,7 +41,7 @@ def make_simd_frames(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamesp
                 stretch = L.sqrt(L.dot3(delta, delta)) - rest[g, k]
             else:
                 stretch = q[g, m.spring_dof[k]] - rest[g, k]
-            energy = energy + f32(0.5) * L.mul(p.stiffness[g, k], L.mul(stretch, stretch))
+            energy = energy + real(0.5) * L.mul(p.stiffness[g, k], L.mul(stretch, stretch))
         return energy
 
     @wp.func
@@ -54,7 +54,7 @@ def make_simd_frames(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamesp
         energy = lane()
         for b in range(m.n_dof):
             _inertia, com, w, v, mom_top, mom_bottom = simd.body_momentum(m, g, b, s)
-            kinetic = f32(0.5) * (L.dot3(w, mom_top) + L.dot3(v, mom_bottom))
+            kinetic = real(0.5) * (L.dot3(w, mom_top) + L.dot3(v, mom_bottom))
             energy = energy + kinetic - m.body_mass[b] * L.dot3_const(m.gravity, com)
         return energy + spring_energy(m, p, g, q, rest, s)
 

@@ -24,7 +24,7 @@ from .gait import PELVIS_SLOT, TORSO_SLOT
 
 def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
     W = L.width
-    f32 = wp.float32
+    real = L.real
     lane, ilane = L.lane, L.ilane
 
     @wp.struct
@@ -33,7 +33,7 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
         enabled: int  # 0: no state-dependent EPs (every spring follows the EP schedule)
         dof: wp.array(dtype=wp.int32)  # [8] the slots' joint coordinates, then the pelvis
         spring: wp.array(dtype=wp.int32)  # [7] the slots' springs
-        fit: wp.array2d(dtype=f32)  # [7, 3] l^2 = fit0 + fit1 cos q + fit2 sin q
+        fit: wp.array2d(dtype=real)  # [7, 3] l^2 = fit0 + fit1 cos q + fit2 sin q
         foot_body: wp.array(dtype=wp.int32)  # [2] right, left foot body (origin = ankle)
         foot_contact: wp.array2d(dtype=wp.int32)  # [2, 2] heel and toe sphere of each foot
         stance: wp.array2d(dtype=ilane)  # [group, phase] 0 right / 1 left stance
@@ -67,7 +67,7 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
         angle."""
         sn, c = L.sincos(angle)
         sq = lane(rule.fit[slot, 0]) + c * rule.fit[slot, 1] + sn * rule.fit[slot, 2]
-        return L.sqrt(wp.max(sq, lane(f32(1e-8))))
+        return L.sqrt(wp.max(sq, lane(real(1e-8))))
 
     @wp.func
     def set_rest_angle(m: ModelArrays, rule: LaneGait, rest: wp.array2d(dtype=lane), g: int,
@@ -81,12 +81,12 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
     def com_forward(m: ModelArrays, g: int, s: LaneScratch):
         """gait.com_forward: forward (x) position and velocity of the whole-body centre of
         mass (needs the kinematics and body velocities in s)."""
-        total = f32(0.0)
+        total = real(0.0)
         x = lane()
         v = lane()
         for b in range(m.n_dof):
             mass = m.body_mass[b]
-            if mass > f32(0.0):
+            if mass > real(0.0):
                 com = L.load3(s.pos, g, b) + L.rotate_const(L.load33(s.rot, g, b),
                                                             m.body_com[b])
                 x = x + com[0] * mass
@@ -99,8 +99,8 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
     @wp.func
     def foot_down(rule: LaneGait, c: LaneContact, g: int, l: int, foot: int):
         """gait.foot_down for lane l."""
-        return c.normal_force[g, rule.foot_contact[foot, 0]][l] > f32(0.0) or \
-            c.normal_force[g, rule.foot_contact[foot, 1]][l] > f32(0.0)
+        return c.normal_force[g, rule.foot_contact[foot, 0]][l] > real(0.0) or \
+            c.normal_force[g, rule.foot_contact[foot, 1]][l] > real(0.0)
 
     @wp.func
     def phase_may_end(rule: LaneGait, c: LaneContact, g: int, l: int, phase: int):
@@ -118,9 +118,9 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
         """gait.length_and_arm: length l(angle) of a slot's spring and dl/dq there."""
         sn, c = L.sincos(angle)
         length = L.sqrt(wp.max(lane(rule.fit[slot, 0]) + c * rule.fit[slot, 1]
-                               + sn * rule.fit[slot, 2], lane(f32(1e-8))))
+                               + sn * rule.fit[slot, 2], lane(real(1e-8))))
         return length, wp.cw_div(c * rule.fit[slot, 2] - sn * rule.fit[slot, 1],
-                                 length * f32(2.0))
+                                 length * real(2.0))
 
     @wp.func
     def elastic_torque(rule: LaneGait, stiffness: wp.array2d(dtype=lane),
@@ -187,8 +187,8 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
             torque = L.mul(-stiff, L.mul(rule.gain[g, 2], pelvis - pelvis_target)
                            + L.mul(rule.gain[g, 3], pelvis_rate)) \
                 + elastic_torque(rule, stiffness, rest, q, g, TORSO_SLOT) - swing_torque
-            offset = wp.min(wp.max(wp.cw_div(torque, stiff), lane(f32(-1.0))),
-                            lane(f32(1.0)))  # rad
+            offset = wp.min(wp.max(wp.cw_div(torque, stiff), lane(real(-1.0))),
+                            lane(real(1.0)))  # rad
             stance_rest = length + L.mul(arm, offset)
             rest[g, spring_r] = select(right_stance, stance_rest, rest[g, spring_r])
             rest[g, spring_l] = select(right_stance, rest[g, spring_l], stance_rest)

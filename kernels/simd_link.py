@@ -43,7 +43,7 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
                    spring_force, add_to_parent, apply_springs) -> SimpleNamespace:
     """The link-frame forward dynamics over lanes (any width; warp_ep/simd.py runs it at one
     lane per thread), built on simd.py's structs and its spring and accumulation helpers."""
-    f32 = wp.float32
+    real = L.real
     lane, lane3, lane33, lane_inertia = L.lane, L.lane3, L.lane33, L.lane_inertia
 
     # ---- frames and transforms ----------------------------------------------------------------
@@ -248,7 +248,7 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         inertia = inertia + children_inertia
         s_top, s_bottom = motion_subspace(m, b)
         U_top, U_bottom = L.inertia_apply(inertia, s_top, s_bottom)
-        d_inv = wp.cw_div(lane(f32(1.0)), L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom))
+        d_inv = wp.cw_div(lane(real(1.0)), L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom))
         u = -L.dot3(s_top, force_n) - L.dot3(s_bottom, force_f)
         if p.spring_mode != 0:
             u = u + s.tau[g, b]

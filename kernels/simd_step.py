@@ -47,17 +47,26 @@ def cuda_register_cap(world_frame: bool = False) -> int:
     return int(value)
 
 
+INTEGRATORS = ("euler", "rk4")
+
+
 def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace,
-                   link_frame: bool = False):
+                   link_frame: bool = False, integrator: str = "euler"):
     """The lane time step's kernels over the world-frame ABA (simd.py; module ``simd.module``,
     at one lane ``simd.module + "_world"``) or, ``link_frame``, over the link-frame ABA
-    (simd_link.py; one lane only, module ``simd.module``)."""
+    (simd_link.py; one lane only, module ``simd.module``), integrating by semi-implicit Euler
+    or, ``integrator="rk4"``, by classical RK4 (module name + ``"_rk4"``: the Euler kernels'
+    code stays exactly as measured)."""
     W = L.width
     if link_frame and W != 1:
         raise ValueError("the link-frame time step is built at one lane per thread only")
-    module = simd.module + ("_world" if W == 1 and not link_frame else "")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    rk4 = integrator == "rk4"
+    module = simd.module + ("_world" if W == 1 and not link_frame else "") + \
+        ("_rk4" if rk4 else "")
     dynamics = simd.link.forward_dynamics if link_frame else simd.forward_dynamics
-    f32 = wp.float32
+    real = L.real
     lane, ilane = L.lane, L.ilane
     ModelArrays = st.ModelArrays
     LaneParams, LaneState = simd.LaneParams, simd.LaneState
@@ -93,8 +102,8 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         ramp_step = x.ramp_step[g]
         steps_done = lane()
         for l in range(W):
-            steps_done[l] = f32(ramp_step[l] + 1)
-        frac = wp.min(wp.cw_div(steps_done, x.ramp_len[g]), lane(f32(1.0)))
+            steps_done[l] = real(ramp_step[l] + 1)
+        frac = wp.min(wp.cw_div(steps_done, x.ramp_len[g]), lane(real(1.0)))
         for k in range(m.n_springs):
             start = x.ramp_from[g, k]
             x.rest[g, k] = start + L.mul(x.ramp_to[g, k] - start, frac)
@@ -122,7 +131,7 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                     push_left[l] = push_left[l] - 1
                 k = p.push_contact[g, ep_index[l]][l]
                 if k >= 0 and push_fired[l] == 0:
-                    if c.normal_force[g, k][l] > f32(0.0):
+                    if c.normal_force[g, k][l] > real(0.0):
                         push_fired[l] = 1
                         push_left[l] = p.push_steps[g][l]
         x.push_left[g] = push_left
@@ -139,13 +148,13 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             origin = x.origin[g]
             span = p.recentre_span
             for l in range(W):
-                shift = f32(0.0)
+                shift = real(0.0)
                 if running[l] != 0:
                     if q[l] > span:
                         shift = span
                     elif q[l] < -span:
                         shift = -span
-                if shift != f32(0.0):
+                if shift != real(0.0):
                     q[l] = q[l] - shift
                     origin[l] = origin[l] + shift
                     if c.enabled != 0:
@@ -177,8 +186,63 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             target[l] = p.ep_q[g, e, j][l]
             x.target_q[g, j] = target
         ramp_len = x.ramp_len[g]
-        ramp_len[l] = f32(p.ramp_steps[g, e][l])
+        ramp_len[l] = real(p.ramp_steps[g, e][l])
         x.ramp_len[g] = ramp_len
+
+    @wp.func
+    def rk4_stage(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, s: LaneScratch,
+                  g: int, weight: real, next_h: real, last: int, first: int):
+        """step.rk4_stage over lanes: qdd at the stage state, added to the weighted sums, and
+        the next stage's state."""
+        dynamics(m, p, g, s.q_stage, s.qd_stage, x.rest, c, first, s)
+        for j in range(m.n_dof):
+            v = s.qd_stage[g, j]
+            a = s.qdd[g, j]
+            s.sum_v[g, j] = s.sum_v[g, j] + weight * v
+            s.sum_a[g, j] = s.sum_a[g, j] + weight * a
+            if last == 0:
+                s.q_stage[g, j] = x.q[g, j] + next_h * v
+                s.qd_stage[g, j] = x.qd[g, j] + next_h * a
+
+    @wp.func
+    def rk4_step(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact, s: LaneScratch,
+                 g: int, running: ilane, n_running: int):
+        """step.rk4_step over lanes: classical fourth-order Runge-Kutta on (q, qd), stage
+        weights 1, 2, 2, 1, the next stage at h/2, h/2, h, the rest lengths held within the
+        step (as MuJoCo does); the contact anchors move at the first stage only. A loop over
+        the stages, so that the dynamics are compiled once. Stopped lanes keep their state."""
+        h = p.dt
+        for j in range(m.n_dof):
+            s.q_stage[g, j] = x.q[g, j]
+            s.qd_stage[g, j] = x.qd[g, j]
+            s.sum_v[g, j] = lane()
+            s.sum_a[g, j] = lane()
+        n_stages = int(4)
+        for stage in range(n_stages):
+            weight = real(2.0)
+            if stage == 0 or stage == 3:
+                weight = real(1.0)
+            next_h = h
+            if stage < 2:
+                next_h = real(0.5) * h
+            last = int(0)
+            if stage == 3:
+                last = 1
+            first = int(0)
+            if stage == 0:
+                first = 1
+            rk4_stage(m, p, x, c, s, g, weight, next_h, last, first)
+        sixth = h / real(6.0)
+        for j in range(m.n_dof):
+            q_old = x.q[g, j]
+            qd_old = x.qd[g, j]
+            q = q_old + sixth * s.sum_v[g, j]
+            qd = qd_old + sixth * s.sum_a[g, j]
+            if n_running < W:
+                qd = keep_stopped(qd, qd_old, running)
+                q = keep_stopped(q, q_old, running)
+            x.qd[g, j] = qd
+            x.q[g, j] = q
 
     @wp.func
     def diverged_lanes(m: ModelArrays, p: LaneParams, x: LaneState, g: int):
@@ -187,11 +251,11 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         fastest = lane()
         for j in range(m.n_dof):
             qd = x.qd[g, j]
-            poison = poison + f32(0.0) * x.q[g, j] + f32(0.0) * qd
+            poison = poison + real(0.0) * x.q[g, j] + real(0.0) * qd
             fastest = wp.max(fastest, wp.abs(qd))
         bad = ilane()
         for l in range(W):
-            if not (poison[l] == f32(0.0) and fastest[l] <= p.max_speed):
+            if not (poison[l] == real(0.0) and fastest[l] <= p.max_speed):
                 bad[l] = 1
         return bad
 
@@ -314,17 +378,20 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
             if n_running == 0:
                 return
             update_rest_lengths(m, p, x, g)
-            dynamics(m, p, g, x.q, x.qd, x.rest, c, 1, s)
-            for j in range(m.n_dof):  # semi-implicit Euler, stopped lanes kept as they were
-                qd_old = x.qd[g, j]
-                q_old = x.q[g, j]
-                qd = qd_old + p.dt * s.qdd[g, j]
-                q = q_old + p.dt * qd
-                if n_running < W:
-                    qd = keep_stopped(qd, qd_old, running)
-                    q = keep_stopped(q, q_old, running)
-                x.qd[g, j] = qd
-                x.q[g, j] = q
+            if wp.static(rk4):
+                rk4_step(m, p, x, c, s, g, running, n_running)
+            else:
+                dynamics(m, p, g, x.q, x.qd, x.rest, c, 1, s)
+                for j in range(m.n_dof):  # semi-implicit Euler, stopped lanes kept as they were
+                    qd_old = x.qd[g, j]
+                    q_old = x.q[g, j]
+                    qd = qd_old + p.dt * s.qdd[g, j]
+                    q = q_old + p.dt * qd
+                    if n_running < W:
+                        qd = keep_stopped(qd, qd_old, running)
+                        q = keep_stopped(q, q_old, running)
+                    x.qd[g, j] = qd
+                    x.q[g, j] = q
             gait.remember_kinematics(m, p.gait, g, s)  # before the shift (its frame)
             recentre(m, p, x, c, g, running)
             x.step[g] = x.step[g] + 1

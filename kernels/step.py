@@ -357,13 +357,5 @@ def make_step(T: SimpleNamespace, sp, st, kin, dyn, contacts, fb, objc, gait):
                 if frame < r.n_frames:
                     record_frame(m, p, x, r, s, i, frame)
 
-    @T.kernel("step")
-    def accelerations(m: ModelArrays, p: Params, x: State, w: Work, s: Scratch):
-        """w.qdd at the current state and rest lengths (no time step)."""
-        i = wp.tid()
-        dyn.forward_dynamics(m, i, x.q, x.qd, x.rest, p.stiffness, p.damping, p.spring_mode,
-                             p.contact, 0, s, w.qdd)
-
     return SimpleNamespace(Params=Params, State=State, Recorder=Recorder, Work=Work,
-                           simulate=simulate, record_initial=record_initial,
-                           accelerations=accelerations)
+                           simulate=simulate, record_initial=record_initial)

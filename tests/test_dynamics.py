@@ -10,21 +10,32 @@ from reference import forward_dynamics as reference_dynamics
 from reference import random_tree_model
 
 
-@pytest.mark.parametrize("model", [get_model("arm3"), random_tree_model(0),
+#: the engine's shipped configurations (lane width by device and precision, warp_ep/simd.py)
+#: and their tolerance against the float64 Lagrangian solve, relative to the largest qdd (the
+#: humanoid's fingers at random postures and speeds reach 1e6 rad/s^2: a condition number of ~1e7)
+PRECISION_TOLERANCE = {"float64": 1e-8, "float32": 5e-3}
+
+
+@pytest.mark.parametrize("precision", list(PRECISION_TOLERANCE))
+@pytest.mark.parametrize("model", [get_model("arm3"), get_model("humanoid"), random_tree_model(0),
                                    random_tree_model(1, n_bodies=9)], ids=lambda m: m.name)
-def test_aba_matches_mass_matrix_solve(model):
+def test_aba_matches_mass_matrix_solve(model, precision):
+    """The engine's ABA (8 float32 lanes, or one float64 lane, per thread) against
+    M(q) qdd = tau(q, qd) - C(q, qd) solved with NumPy's dense solver (tests/reference.py)."""
     rng = np.random.default_rng(42)
-    M = 6
+    M = 11  # not a multiple of the lane width: the padded lanes must not leak
     q = rng.uniform(-1.5, 1.5, size=(M, model.n_dof))
     qd = rng.normal(scale=2.0, size=(M, model.n_dof))
     rest = rng.uniform(0.05, 0.3, size=(M, model.n_springs))
     K = rng.uniform(0, 2000, size=(M, model.n_springs))
     B = rng.uniform(0, 50, size=(M, model.n_springs))
-    qdd = forward_dynamics(model, q, qd, rest, K, B, precision="float64")
+    qdd = forward_dynamics(model, q, qd, rest, K, B, precision=precision)
+    assert qdd.dtype == np.dtype(precision)
     for i in range(M):
         expected = reference_dynamics(model, q[i], qd[i], rest[i], K[i], B[i])
         scale = max(1.0, np.abs(expected).max())
-        np.testing.assert_allclose(qdd[i], expected, atol=1e-6 * scale, rtol=0)
+        np.testing.assert_allclose(qdd[i], expected, atol=PRECISION_TOLERANCE[precision] * scale,
+                                   rtol=0)
 
 
 def test_float32_agrees_with_float64():

@@ -1,4 +1,5 @@
-"""MuJoCo as the oracle: the exported MJCF, same springs and ramp, RK4 in both."""
+"""MuJoCo as the oracle: the exported MJCF, same springs and ramp, the same integrator in both
+(semi-implicit Euler, the engine's default, with MuJoCo's implicit damping off; and RK4)."""
 
 import numpy as np
 import pytest
@@ -22,21 +23,53 @@ def random_reaches(N, seed):
     return ep_q, K, B, T
 
 
-@pytest.mark.parametrize("precision, tol", [("float64", 1e-6), ("float32", 1e-3)])
-def test_arm3_matches_mujoco_rk4(precision, tol):
+#: (integrator, precision) -> the largest joint-angle difference (rad) allowed after 1 s
+PARITY_TOLERANCE = {("euler", "float64"): 1e-9, ("euler", "float32"): 1e-3,
+                    ("rk4", "float64"): 1e-6, ("rk4", "float32"): 1e-3}
+
+
+@pytest.mark.parametrize("integrator, precision", list(PARITY_TOLERANCE))
+def test_arm3_matches_mujoco(integrator, precision):
     N = 4
     ep_q, K, B, T = random_reaches(N, seed=11)
     batch = Batch.build(ARM, ep_q, stiffness=K, damping=B, ramp_steps=T)
-    ours = simulate(batch, duration=1.0, dt=1e-3, integrator="rk4", precision=precision,
+    ours = simulate(batch, duration=1.0, dt=1e-3, integrator=integrator, precision=precision,
                     record_every=10)
     # the same rest lengths, computed once in float64, drive MuJoCo
     l_init = rest_lengths(ARM, batch.q_initial, K)
     l_ep = rest_lengths(ARM, ep_q, K)
     ref = mujoco_ref.simulate(ARM, batch.q_initial, batch.qd_initial, K, B, l_init, l_ep, T,
-                              steps=1000, dt=1e-3, integrator="RK4", record_every=10)
+                              steps=1000, dt=1e-3, integrator={"euler": "Euler", "rk4": "RK4"}[
+                                  integrator], record_every=10)
     assert np.abs(ref["q"][:, -1] - ref["q"][:, 0]).max() > 0.5  # the arm really moved
     err = np.abs(ours.q - ref["q"]).max()
-    assert err < tol, err
+    assert err < PARITY_TOLERANCE[integrator, precision], err
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_humanoid_reach_matches_mujoco_euler(precision):
+    """The 33-DOF humanoid (fixed pelvis, every spring, the hand) on the default integrator:
+    every joint ramped to a random posture near the start, 1 s."""
+    model = get_model("humanoid")
+    rng = np.random.default_rng(5)
+    N = 2
+    q0 = np.tile(model.q_initial, (N, 1))
+    ep_q = q0 + rng.uniform(-0.3, 0.3, size=q0.shape)
+    ep_q = np.clip(ep_q, model.joint_lower, model.joint_upper)
+    # the model's own springs (sized per segment: explicit damping on the light fingers is
+    # stable only at their small B), each scaled by up to +-30 %
+    K = model.spring_stiffness * rng.uniform(0.7, 1.3, size=(N, model.n_springs))
+    B = model.spring_damping * rng.uniform(0.7, 1.3, size=(N, model.n_springs))
+    T = np.array([200, 400])
+    batch = Batch.build(model, ep_q, stiffness=K, damping=B, ramp_steps=T)
+    ours = simulate(batch, duration=1.0, dt=1e-3, precision=precision, record_every=10)
+    l_init = rest_lengths(model, batch.q_initial, K)
+    l_ep = rest_lengths(model, ep_q, K)
+    ref = mujoco_ref.simulate(model, batch.q_initial, batch.qd_initial, K, B, l_init, l_ep, T,
+                              steps=1000, dt=1e-3, integrator="Euler", record_every=10)
+    assert np.abs(ref["q"][:, -1] - ref["q"][:, 0]).max() > 0.2  # the body really moved
+    err = np.abs(ours.q - ref["q"]).max()
+    assert err < PARITY_TOLERANCE["euler", precision], err
 
 
 def test_mujoco_parity_without_gravity_and_with_large_velocities():

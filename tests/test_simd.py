@@ -162,8 +162,8 @@ def test_kernel_choice_and_errors():
         simulate(batch, duration=0.01, kernel="vector")
     with pytest.raises(InputError, match="integrator='rk4'"):
         simulate(batch, duration=0.01, kernel="simd", integrator="rk4")
-    with pytest.raises(InputError, match="precision='float64'"):
-        simulate(batch, duration=0.01, kernel="simd", precision="float64")
+    # float64 runs on the lane kernels (one lane per thread)
+    assert simulate(batch, duration=0.01, kernel="simd", precision="float64").q.dtype == np.float64
     from warp_ep.boxes import SolidBox
 
     with pytest.raises(InputError, match="solid boxes"):
@@ -184,7 +184,7 @@ def test_auto_takes_the_lane_kernel_on_cuda_unless_told_otherwise(monkeypatch):
     options = dict(integrator="euler", precision="float32", device="cuda")
     monkeypatch.delenv("WARP_EP_CUDA_AUTO", raising=False)
     assert choose_kernel("auto", batch, **options) == "simd"
-    assert choose_kernel("auto", batch, **{**options, "precision": "float64"}) == "scalar"
+    assert choose_kernel("auto", batch, **{**options, "integrator": "rk4"}) == "scalar"
     monkeypatch.setenv("WARP_EP_CUDA_AUTO", "scalar")
     assert choose_kernel("auto", batch, **options) == "scalar"
     assert choose_kernel("simd", batch, **options) == "simd"

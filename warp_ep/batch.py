@@ -22,7 +22,7 @@ from . import simulator as sim
 from .errors import InputError
 from .gait_rule import GaitRule, gait_struct
 from .models import Model
-from .simd import choose_kernel, simulate_simd
+from .simd import choose_kernel, forward_dynamics_simd, simulate_simd
 from .trajectory import Trajectory, not_recorded
 
 RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
@@ -392,7 +392,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                                 settle_speed=settle_speed, launch_steps=chunk,
                                 ground=ground, fall_body=fall_body, fall_height=fall_height,
                                 on_launch=None if bar is None else bar.update, device=device,
-                                outputs=outputs)
+                                precision=precision, integrator=integrator, outputs=outputs)
         if bar is not None:
             bar.close()
         return traj
@@ -501,13 +501,14 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
                      settle_speed, launch_steps, ground, fall_body, fall_height,
-                     on_launch=None, device="cpu",
+                     on_launch=None, device="cpu", precision="float32", integrator="euler",
                      outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
     """_simulate_one's result computed by the lane fast path (warp_ep/simd.py)."""
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
                         max_speed=max_speed, launch_steps=launch_steps, ground=ground,
                         fall_body=fall_body, fall_height=fall_height, on_launch=on_launch,
-                        device=device, outputs=outputs)
+                        device=device, precision=precision, integrator=integrator,
+                        outputs=outputs)
     N, n_frames = len(batch), steps // record_every + 1
     model = batch.model
     status = out["status"].astype(np.int8)
@@ -519,8 +520,8 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
 
     def nan(name, *shape):  # what the lane path never simulates (cylinder): NaN frames
         if name not in outputs:
-            return not_recorded(N, *shape)
-        return np.full((N, n_frames, *shape), np.nan, dtype=np.float32)
+            return not_recorded(N, *shape, dtype=np.dtype(precision))
+        return np.full((N, n_frames, *shape), np.nan, dtype=np.dtype(precision))
 
     return Trajectory(
         model_name=model.name, dt=dt, record_every=int(record_every),
@@ -531,7 +532,7 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         table_force=nan("table_force", 1)[..., 0], box_force=nan("box_force", 0),  # (N, F)
         status=status,
         ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
-        precision="float32", device=device, integrator="euler")
+        precision=precision, device=device, integrator=integrator)
 
 
 def _progress_bar(total: int, enabled: bool, desc: str):
@@ -574,30 +575,12 @@ def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mo
                      device: str = "cpu", precision: str = "float64",
                      ground: Ground | None = None) -> np.ndarray:
     """Joint accelerations (M, n) of the states (q, qd) (M, n) with spring rest lengths, K and B
-    (M, S): paper Eq. 7 solved by the ABA kernel, without a time step. With ``ground`` the
-    contact spheres touch it (stiction anchors at the world origin, not moved)."""
-    wp, K = sim.warp(), sim.kernels(precision)
-    T = K.types
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    M, n = q.shape
-    S = model.n_springs
-
-    def arr(values, shape):
-        return sim.instance_array(np.broadcast_to(np.asarray(values, dtype=float), shape),
-                                  T.scalar, device)
-
-    p = K.step.Params()
-    p.stiffness, p.damping = arr(stiffness, (M, S)), arr(damping, (M, S))
-    p.spring_mode = SPRING_MODES[spring_mode]
-    p.contact = sim.contact_params(precision, ground, M, model.n_contacts, device, None,
-                                   None if ground is None else ground.sphere_scale(model))
-    p.gait = gait_struct(None, precision, device)
-    p.recentre_dof = -1
-    x = K.step.State()
-    x.q, x.qd, x.rest = arr(q, (M, n)), arr(qd, (M, n)), arr(rest, (M, S))
-    w = K.step.Work()
-    w.qdd = sim.instance_zeros((M, n), T.scalar, device)
-    sim.launch(K.step.accelerations, M,
-               [sim.upload_model(model, device, precision), p, x, w,
-                sim.make_scratch(precision, M, n, device)], device)
-    return sim.to_numpy(w.qdd)
+    (M, S): paper Eq. 7 solved by the engine's ABA (the lane kernels that simulate runs, at the
+    width of ``device`` and ``precision``), without a time step. With ``ground`` the contact
+    spheres touch it (stiction anchors at the world origin, not moved)."""
+    if spring_mode not in SPRING_MODES:
+        raise InputError("spring_mode", spring_mode, f"must be one of {list(SPRING_MODES)}")
+    sim.check_precision(precision)
+    sim.check_device(device)
+    return forward_dynamics_simd(model, q, qd, rest, stiffness, damping, spring_mode=spring_mode,
+                                 ground=ground, device=device, precision=precision)

@@ -129,7 +129,8 @@ def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
     stiffness, damping, and first/last rest length; T_steps: (N,) ramp length in steps (>= 1).
     Before step k (k = 0 .. steps-1) every tendon's rest length is set to
     ``l_init + (l_ep - l_init) * min((k + 1) / T, 1)``. Frames are the initial state and the
-    state after every ``record_every``-th step. Returns ``dict(t=(F,), q=(N, F, n), qd=(N, F, n))``
+    state after every ``record_every``-th step. ``integrator`` "RK4" or "Euler" (semi-implicit,
+    with MuJoCo's implicit damping switched off, as the engine's Euler). Returns ``dict(t=(F,), q=(N, F, n), qd=(N, F, n))``
     in warp_ep dof order, ``F = steps // record_every + 1``, ``t = frame * record_every * dt``.
     """
     mujoco = _mujoco()
@@ -157,6 +158,9 @@ def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
     mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator)
     didx = dof_addresses(mj_model, model)
     tids = tendon_ids(mj_model, model)
+    if integrator == "Euler":
+        # the engine's Euler treats damping explicitly: MuJoCo's implicit damping off
+        mj_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
     if not gravity:
         mj_model.opt.gravity[:] = 0.0
 

@@ -27,6 +27,8 @@ from .trajectory import not_recorded
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
 CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
+FLOAT64_WIDTH = 1  # float64 (verification runs) at one lane per thread on either device
+NUMPY_REALS = {"float32": np.float32, "float64": np.float64}
 # "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread), measured faster than
 # the scalar kernel (docs/performance.md, H100: 103 against 32 M/s); the environment variable
 # WARP_EP_CUDA_AUTO=simd|scalar overrides it (benchmarks of whole sweeps)
@@ -43,9 +45,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
                        cylinder=None, boxes=None) -> str | None:
     """Why the SIMD path cannot run this simulation (None: it can)."""
     checks = [
-        (precision != "float32", f"precision={precision!r} (the SIMD path is float32)"),
-        (integrator != "euler",
-         f"integrator={integrator!r} (the SIMD path is semi-implicit Euler)"),
         (cylinder is not None, "a free cylinder"),
         (boxes is not None and any(len(b) for b in instance_boxes(boxes, len(batch))),
          "solid boxes"),
@@ -96,8 +95,11 @@ def from_lanes(values, n: int) -> np.ndarray:
     return values.reshape(values.shape[0] * values.shape[1], *values.shape[2:])[:n]
 
 
-def default_width(device: str) -> int:
-    """Lanes per thread on ``device``: DEFAULT_WIDTH on the CPU, CUDA_WIDTH on a GPU."""
+def default_width(device: str, precision: str = "float32") -> int:
+    """Lanes per thread on ``device``: DEFAULT_WIDTH on the CPU, CUDA_WIDTH on a GPU, and
+    FLOAT64_WIDTH in float64."""
+    if precision == "float64":
+        return FLOAT64_WIDTH
     return CUDA_WIDTH if str(device).startswith("cuda") else DEFAULT_WIDTH
 
 
@@ -111,6 +113,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
                   max_speed: float, ground=None, fall_body: str | None = None,
                   fall_height: float = 0.0, width: int | None = None,
                   launch_steps=None, on_launch=None, device: str = "cpu",
+                  precision: str = "float32", integrator: str = "euler",
                   outputs=("q", "qd", "hand", "energy", "contact_force")) -> dict:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
     q, qd, hand, energy, contact_force (N, F, ...; those not in ``outputs`` with 0 frames and
@@ -118,20 +121,21 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets it); ``launch_steps`` steps per
     launch (None: all), ``on_launch(k)`` called after each."""
     wp = sim.warp()
-    width = default_width(device) if width is None else width
+    width = default_width(device, precision) if width is None else width
     from warp_ep.kernels import get_simd_kernels
 
-    K = get_simd_kernels(width)
+    K = get_simd_kernels(width, precision)
     L, S_ = K.lanes, K.simd
+    real, np_real = L.real, NUMPY_REALS[precision]
     model, N = batch.model, len(batch)
     n, S, E = model.n_dof, model.n_springs, batch.ep_q.shape[1]
     n_frames = steps // record_every + 1
     groups = -(-N // width)
 
-    def lanes(values, dtype=L.lane, np_dtype=np.float32):
+    def lanes(values, dtype=L.lane, np_dtype=np_real):
         return lane_array(values, width, dtype, device, np_dtype)
 
-    m = sim.upload_model(model, device, "float32")
+    m = sim.upload_model(model, device, precision)
     p = S_.LaneParams()
     _set_tree_arrays(p, model, batch.spring_mode, device)
     p.stiffness, p.damping = lanes(batch.stiffness), lanes(batch.damping)
@@ -140,9 +144,9 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     p.n_eps = lanes(batch.n_eps, L.ilane, np.int32)
     p.switch_tol = lanes(batch.switch_tol)
     p.spring_mode = {"muscle": 0, "joint": 1}[batch.spring_mode]
-    p.dt, p.max_speed = wp.float32(dt), wp.float32(max_speed)
+    p.dt, p.max_speed = real(dt), real(max_speed)
     p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
-    p.fall_height = wp.float32(fall_height)
+    p.fall_height = real(fall_height)
     schedule = batch.gait_arrays()  # hold times, cycle, pushes (defaults: none)
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, lanes(schedule[name], L.ilane, np.int32))
@@ -183,13 +187,13 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     r.qd, r.rest = nan_frames(n, r.record_qd), nan_frames(S, r.record_rest)
     r.contact_force = nan_frames(model.n_contacts)
 
-    s = _lane_scratch(K, groups, n, device)
+    s = _lane_scratch(K, groups, n, device, stages=integrator == "rk4")
 
     # at one lane per thread the link-frame ABA (kernels/simd_link.py) where nothing needs the
     # world pose during the step; the world-frame one otherwise (the same at 8 lanes)
     link = uses_link_frame(model, batch.spring_mode, ground=ground, fall_body=fall_body,
                            gait=batch.gait)
-    step = K.step if link else K.step_world
+    step = K.time_step(link, integrator)
     sim.launch(step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
     done = 0
@@ -206,7 +210,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     def frames_back(name, array):  # a recorded array, if the caller wants it
         if name in outputs:
             return back(array)
-        return not_recorded(N, *array.shape[2:])  # (a lane is the dtype)
+        return not_recorded(N, *array.shape[2:], dtype=np_real)  # (a lane is the dtype)
 
     # energy and hand of every recorded frame, on the device, from the recorder (simd_frames.py)
     energy = sim.instance_zeros((groups, n_frames), L.lane, device)
@@ -251,7 +255,7 @@ def _set_floating_origin(p, model, L) -> None:
 
     slide = floating_origin_slide(model)
     p.recentre_dof = slide
-    p.recentre_span = wp.float32(RECENTRE_SPAN)
+    p.recentre_span = L.real(RECENTRE_SPAN)
     axis = model.joint_axis[slide] if slide >= 0 else (0.0, 0.0, 0.0)
     p.recentre_axis = L.vec3(*axis)
 
@@ -321,9 +325,9 @@ def lane_contact(K, ground, model, N: int, device: str = "cpu"):
         ground.offset, ground.stiffness, ground.damping, ground.friction,
         ground.tangential_stiffness, ground.tangential_damping)
     (c.offset, c.stiffness, c.damping, c.friction, c.tangential_stiffness,
-     c.tangential_damping) = (wp.float32(v) for v in values)
+     c.tangential_damping) = (L.real(v) for v in values)
     scale = np.ones(model.n_contacts) if ground is None else ground.sphere_scale(model)
-    c.sphere_scale = sim.to_device(np.asarray(scale, np.float32), wp.float32, device)
+    c.sphere_scale = sim.to_device(np.asarray(scale, NUMPY_REALS[L.precision]), L.real, device)
     groups, n_c = -(-N // L.width), model.n_contacts
     c.anchor = sim.instance_zeros((groups, n_c), L.lane3, device)
     c.anchored = sim.instance_zeros((groups, n_c), L.ilane, device)
@@ -343,7 +347,7 @@ def lane_gait(K, rule, N: int, device: str = "cpu"):
         for name, shape in (("dof", 8), ("spring", 7), ("foot_body", 2),
                             ("foot_contact", (2, 2))):
             setattr(g, name, wp.zeros(shape, dtype=wp.int32, device=device))
-        g.fit = wp.zeros((7, 3), dtype=wp.float32, device=device)
+        g.fit = wp.zeros((7, 3), dtype=L.real, device=device)
         g.stance = sim.instance_zeros((1, 1), L.ilane, device)
         g.switch_foot = sim.instance_zeros((1, 1), L.ilane, device)
         g.target = sim.instance_zeros((1, 1, len(TARGETS)), L.lane, device)
@@ -352,26 +356,28 @@ def lane_gait(K, rule, N: int, device: str = "cpu"):
         return g
     for name in ("dof", "spring", "foot_body", "foot_contact"):
         setattr(g, name, sim.to_device(getattr(rule, name), wp.int32, device))
-    g.fit = sim.to_device(np.asarray(rule.fit, np.float32), wp.float32, device)
+    g.fit = sim.to_device(np.asarray(rule.fit, NUMPY_REALS[L.precision]), L.real, device)
     g.stance = lane_array(rule.stance, L.width, L.ilane, device, np.int32)
     g.switch_foot = lane_array(rule.switch_foot, L.width, L.ilane, device, np.int32)
-    g.target = lane_array(rule.target, L.width, L.lane, device)
-    g.gain = lane_array(rule.gain, L.width, L.lane, device)
+    np_real = NUMPY_REALS[L.precision]
+    g.target = lane_array(rule.target, L.width, L.lane, device, np_real)
+    g.gain = lane_array(rule.gain, L.width, L.lane, device, np_real)
     g.memory = sim.instance_zeros((groups, 4), L.lane, device)
     return g
 
 
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
-                          ground=None, width: int | None = None,
-                          device: str = "cpu", link_frame: bool | None = None) -> np.ndarray:
+                          ground=None, width: int | None = None, device: str = "cpu",
+                          precision: str = "float32",
+                          link_frame: bool | None = None) -> np.ndarray:
     """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
     (with ``ground``, anchors at the world origin, not moved). At one lane, ``link_frame``
     picks the link-frame or the world-frame kernel (None: the one simulate would take)."""
     sim.warp()  # initialises Warp
     from warp_ep.kernels import get_simd_kernels
 
-    width = default_width(device) if width is None else width
-    K = get_simd_kernels(width)
+    width = default_width(device, precision) if width is None else width
+    K = get_simd_kernels(width, precision)
     L, S_ = K.lanes, K.simd
     q = np.atleast_2d(np.asarray(q, dtype=float))
     M, n = q.shape
@@ -380,7 +386,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 
     def lanes(values, shape):
         values = np.broadcast_to(np.asarray(values, dtype=float), shape)
-        return lane_array(values, width, L.lane, device)
+        return lane_array(values, width, L.lane, device, NUMPY_REALS[precision])
 
     p = S_.LaneParams()
     _set_tree_arrays(p, model, spring_mode, device)
@@ -393,7 +399,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
         link_frame = uses_link_frame(model, spring_mode, ground=ground)
     step = K.step if link_frame else K.step_world
     sim.launch(step.accelerations, groups,
-               [sim.upload_model(model, device, "float32"), p, x,
+               [sim.upload_model(model, device, precision), p, x,
                 lane_contact(K, ground, model, M, device), s], device)
     return from_lanes(sim.to_numpy(s.qdd), M)
 
@@ -405,10 +411,11 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 SCRATCH_FILL: float | None = None
 
 
-def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
+def _lane_scratch(K, groups: int, n: int, device: str = "cpu", stages: bool = False):
     """The LaneScratch of ``groups`` groups: [group, body, component] lanes for 3-vectors (3),
-    rotations (9) and inertias (21), [group, body] lanes for single numbers. Not zeroed (see
-    SCRATCH_FILL): at 65536 humanoids it is 0.7 GB, whose zeroing took 0.34 s on the CPU."""
+    rotations (9) and inertias (21), [group, body] lanes for single numbers, and RK4's stage
+    arrays where ``stages`` (else 1 x 1). Not zeroed (see SCRATCH_FILL): at 65536 humanoids it
+    is 0.7 GB, whose zeroing took 0.34 s on the CPU."""
     L = K.lanes
     s = K.simd.LaneScratch()
     components = {"rot": 9, "art_inertia": 21, "d_inv": 0, "u": 0, "tau": 0, "qdd": 0}
@@ -417,5 +424,8 @@ def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
                  "acc_v", "f_n", "f_f", "tau", "qdd"):
         k = components.get(name, 3)
         shape = (groups, n, k) if k else (groups, n)
+        setattr(s, name, sim.instance_empty(shape, L.lane, device, fill=SCRATCH_FILL))
+    for name in ("q_stage", "qd_stage", "sum_v", "sum_a"):
+        shape = (groups, n) if stages else (1, 1)
         setattr(s, name, sim.instance_empty(shape, L.lane, device, fill=SCRATCH_FILL))
     return s
