@@ -14,8 +14,9 @@ per thread and spilled (local) bytes.
 
 import argparse
 import json
+import statistics
+import time
 
-from bench_block import timed  # same folder: the warm-up-then-median timing of both benches
 import warp_ep.simd as simd_module
 from warp_ep import simulator as sim
 from warp_ep.batch import simulate
@@ -24,6 +25,18 @@ from warp_ep.models import get_model
 
 
 default_launch = sim.launch
+
+
+def timed(run, repeats):
+    """Median seconds of ``repeats`` calls of ``run(None)`` (the full run), after ``run(10)``:
+    ten steps that compile the kernels and warm up, so no compilation is timed."""
+    run(10)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(None)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
 
 def launcher(block_dim):
