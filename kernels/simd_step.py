@@ -12,7 +12,6 @@ the physics is elementwise. A group whose lanes have all stopped returns.
 """
 
 
-import os
 from types import SimpleNamespace
 
 import warp as wp
@@ -33,18 +32,11 @@ CUDA_MAX_REGISTERS_WORLD = 128
 
 
 def cuda_register_cap(world_frame: bool = False) -> int:
-    """The register cap of a one-lane time step: ``WARP_EP_CUDA_MAX_REGISTERS`` if set (for
-    both kernels), else :data:`CUDA_MAX_REGISTERS` (link frame) or
-    :data:`CUDA_MAX_REGISTERS_WORLD` (world frame)."""
-    value = os.environ.get("WARP_EP_CUDA_MAX_REGISTERS")
-    if value is None:
-        return CUDA_MAX_REGISTERS_WORLD if world_frame else CUDA_MAX_REGISTERS
-    if not value.isdigit() or not (int(value) == 0 or 32 <= int(value) <= 255):
-        from warp_ep.errors import InputError  # kernels/ is installed as warp_ep.kernels
-
-        raise InputError("WARP_EP_CUDA_MAX_REGISTERS", value,
-                         "must be 0 (no cap) or an integer from 32 to 255")
-    return int(value)
+    """The register cap of a one-lane time step: :data:`CUDA_MAX_REGISTERS` (link frame) or
+    :data:`CUDA_MAX_REGISTERS_WORLD` (world frame), read when the kernel is built, so a
+    benchmark that sets them before the first :func:`warp_ep.kernels.get_simd_kernels` call
+    times another cap."""
+    return CUDA_MAX_REGISTERS_WORLD if world_frame else CUDA_MAX_REGISTERS
 
 
 def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace,

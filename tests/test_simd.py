@@ -175,22 +175,17 @@ def test_kernel_choice_and_errors():
     assert np.array_equal(auto.q, scalar.q)
 
 
-def test_auto_takes_the_lane_kernel_on_cuda_unless_told_otherwise(monkeypatch):
-    """The choice alone (no GPU needed): on CUDA "auto" means the lane kernel, measured 3.2x the
-    scalar kernel's rate on an H100; WARP_EP_CUDA_AUTO overrides it, and a typo is an error."""
+def test_auto_takes_the_lane_kernel_on_cuda_too():
+    """The choice alone (no GPU needed): on CUDA "auto" means the lane kernel where it can run,
+    measured 3.2x the scalar kernel's rate on an H100; "scalar" asks for the scalar kernel."""
     from warp_ep.simd import choose_kernel
 
     batch = bench_batch(ARM, 3)
     options = dict(integrator="euler", precision="float32", device="cuda")
-    monkeypatch.delenv("WARP_EP_CUDA_AUTO", raising=False)
     assert choose_kernel("auto", batch, **options) == "simd"
     assert choose_kernel("auto", batch, **{**options, "precision": "float64"}) == "scalar"
-    monkeypatch.setenv("WARP_EP_CUDA_AUTO", "scalar")
-    assert choose_kernel("auto", batch, **options) == "scalar"
+    assert choose_kernel("scalar", batch, **options) == "scalar"
     assert choose_kernel("simd", batch, **options) == "simd"
-    monkeypatch.setenv("WARP_EP_CUDA_AUTO", "lanes")
-    with pytest.raises(InputError, match="WARP_EP_CUDA_AUTO"):
-        choose_kernel("auto", batch, **options)
 
 
 WALKER = get_model("humanoid-walk")
@@ -350,44 +345,34 @@ def test_lane_kernels_never_read_scratch_they_did_not_write(width, layout, monke
 
 
 @pytest.mark.parametrize("link_frame", [True, False])
-def test_chain_handover_off_gives_the_same_accelerations(monkeypatch, link_frame):
-    """WARP_EP_CHAIN_HANDOVER=0 (for timing the hand-over on a GPU without another kernel)
-    passes every value through scratch: the same accelerations bit for bit, in both one-lane
-    kernels; a bad value is named."""
+def test_chain_handover_gives_the_accelerations_of_the_scratch_route(link_frame):
+    """A chain link hands its values on to its child in registers; without the hand-over every
+    value goes through scratch. The same accelerations bit for bit, in both one-lane kernels."""
     from warp_ep.simd import _chain_child
 
+    assert _chain_child(HUMANOID, "cpu").numpy().any()  # (the humanoid has chains to hand over)
+    assert not _chain_child(HUMANOID, "cpu", handover=False).numpy().any()
     q, qd, rest, K, B = random_states(HUMANOID, 9, seed=3)
     on = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1, link_frame=link_frame)
-    monkeypatch.setenv("WARP_EP_CHAIN_HANDOVER", "0")
-    assert not _chain_child(HUMANOID, "cpu").numpy().any()
-    off = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1, link_frame=link_frame)
+    off = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=1, link_frame=link_frame,
+                                chain_handover=False)
+    assert np.isfinite(on).all()
     assert np.array_equal(off, on)
-    monkeypatch.setenv("WARP_EP_CHAIN_HANDOVER", "no")
-    with pytest.raises(InputError, match="WARP_EP_CHAIN_HANDOVER"):
-        _chain_child(HUMANOID, "cpu")
 
 
-def test_cuda_register_cap_reads_its_variable_and_names_a_bad_value(monkeypatch):
+def test_cuda_register_caps_of_the_one_lane_time_steps():
     """The one-lane time steps' register caps on CUDA (128 for the link-frame kernel and for
-    the world-frame one that the contact models take: measured best on an H100); the variable
-    overrides both, and a bad value is refused by name before any kernel is built."""
+    the world-frame one that the contact models take: measured best on an H100), each kernel
+    in its own module; at 8 lanes (CPU) one module serves both."""
     from warp_ep.kernels import get_simd_kernels, simd_step
 
-    monkeypatch.delenv("WARP_EP_CUDA_MAX_REGISTERS", raising=False)
     assert simd_step.cuda_register_cap() == simd_step.CUDA_MAX_REGISTERS == 128
     assert simd_step.cuda_register_cap(world_frame=True) == simd_step.CUDA_MAX_REGISTERS_WORLD == 128
-    K = get_simd_kernels(1)  # (built without the variable: the defaults)
-    assert K.step.simulate.options["cuda_max_registers"] == 128
-    assert K.step_world.simulate.options["cuda_max_registers"] == 128
+    K = get_simd_kernels(1)
+    assert K.step.simulate.options["cuda_max_registers"] == simd_step.CUDA_MAX_REGISTERS
+    assert K.step_world.simulate.options["cuda_max_registers"] == simd_step.CUDA_MAX_REGISTERS_WORLD
     assert K.step_world.simulate.module.name == K.step.simulate.module.name + "_world"
     assert get_simd_kernels(8).step_world is get_simd_kernels(8).step  # 8 lanes: one module
-    for value, cap in (("0", 0), ("96", 96), ("255", 255)):
-        monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", value)
-        assert simd_step.cuda_register_cap() == simd_step.cuda_register_cap(True) == cap
-    for bad in ("-1", "16", "256", "lots", ""):
-        monkeypatch.setenv("WARP_EP_CUDA_MAX_REGISTERS", bad)
-        with pytest.raises(InputError, match="WARP_EP_CUDA_MAX_REGISTERS"):
-            simd_step.cuda_register_cap()
 
 
 def test_the_contact_models_time_step_is_the_world_frame_kernel(monkeypatch):

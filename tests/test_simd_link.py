@@ -9,7 +9,6 @@ import warp as wp
 import warp_ep.simd as simd_module
 from warp_ep.batch import DIVERGED, Batch, Ground, forward_dynamics, simulate
 from warp_ep.bench import bench_batch
-from warp_ep.errors import InputError
 from warp_ep.kernels import get_simd_kernels
 from warp_ep.models import get_model
 from warp_ep.simd import forward_dynamics_simd, uses_link_frame
@@ -106,7 +105,7 @@ def test_link_frame_accelerations_match_the_float64_aba(model, spring_mode):
         assert np.abs(link - ref).max() < np.abs(world - ref).max()
 
 
-def test_which_models_take_the_link_frame(monkeypatch):
+def test_which_models_take_the_link_frame():
     """Only where nothing reads a world pose during the step: no ground, fall test or walking
     rule, every muscle spring joining a body to its parent (joint springs always)."""
     arm2 = _arm_with_an_antagonist()  # a second muscle on one joint: applied outside the pass
@@ -115,12 +114,6 @@ def test_which_models_take_the_link_frame(monkeypatch):
     assert not uses_link_frame(HUMANOID, "muscle", fall_body="pelvis_tilt")
     assert not uses_link_frame(arm2, "muscle")
     assert uses_link_frame(arm2, "joint")
-    monkeypatch.setenv("WARP_EP_LINK_FRAME", "0")  # (for timing the two kernels on a GPU)
-    assert not uses_link_frame(HUMANOID, "muscle")
-    monkeypatch.setenv("WARP_EP_LINK_FRAME", "yes")
-    with pytest.raises(InputError, match="WARP_EP_LINK_FRAME"):
-        uses_link_frame(HUMANOID, "muscle")
-    monkeypatch.delenv("WARP_EP_LINK_FRAME")
     q, qd, rest, K, B = random_states(arm2, 5, seed=1)
     assert np.array_equal(forward_dynamics_simd(arm2, q, qd, rest, K, B, width=1),
                           forward_dynamics_simd(arm2, q, qd, rest, K, B, width=1,

@@ -14,8 +14,6 @@ the padding, so padded lanes are never written out.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from . import simulator as sim
@@ -27,10 +25,6 @@ from .trajectory import not_recorded
 KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
 CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
-# "auto" on a GPU takes the lane kernel (CUDA_WIDTH lanes per thread), measured faster than
-# the scalar kernel (docs/performance.md, H100: 103 against 32 M/s); the environment variable
-# WARP_EP_CUDA_AUTO=simd|scalar overrides it (benchmarks of whole sweeps)
-AUTO_ON_CUDA = True  # session 5: the 10^6-reach sweep 63.2 s against 78.8 s (H100)
 
 
 def check_kernel(kernel: str) -> str:
@@ -56,21 +50,13 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
     return None
 
 
-def _auto_on_cuda() -> bool:
-    override = os.environ.get("WARP_EP_CUDA_AUTO", "")
-    if override not in ("", "simd", "scalar"):
-        raise InputError("WARP_EP_CUDA_AUTO", override, "must be 'simd', 'scalar' or unset")
-    return AUTO_ON_CUDA if not override else override == "simd"
-
-
 def choose_kernel(kernel: str, batch, **options) -> str:
-    """"scalar" or "simd" for ``kernel``; an explicit "simd" that cannot run is an error."""
+    """"scalar" or "simd" for ``kernel``; an explicit "simd" that cannot run is an error.
+    "auto" takes the lane kernel wherever it can run, on the CPU and on CUDA alike: it is the
+    faster of the two on both (docs/performance.md)."""
     check_kernel(kernel)
     if kernel == "scalar":
         return kernel
-    cuda = str(options.get("device", "cpu")).startswith("cuda")
-    if kernel == "auto" and cuda and not _auto_on_cuda():
-        return "scalar"
     reason = unsupported_reason(batch, **options)
     if reason is None:
         return "simd"
@@ -229,13 +215,8 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
 def uses_link_frame(model, spring_mode: str, *, ground=None, fall_body=None, gait=None) -> bool:
     """Whether the one-lane time step can take the link-frame ABA (kernels/simd_link.py): no
     ground contact, fall test or walking rule (they read world poses during the step), and
-    every muscle spring joining a body to its parent (applied in the tree pass).
-    ``WARP_EP_LINK_FRAME=0`` sends every model to the world-frame kernel (to time the two on a
-    GPU in one call)."""
-    chosen = os.environ.get("WARP_EP_LINK_FRAME", "1")
-    if chosen not in ("0", "1"):
-        raise InputError("WARP_EP_LINK_FRAME", chosen, "must be '0', '1' or unset")
-    if chosen == "0" or ground is not None or fall_body is not None or gait is not None:
+    every muscle spring joining a body to its parent (applied in the tree pass)."""
+    if ground is not None or fall_body is not None or gait is not None:
         return False
     if spring_mode != "muscle":
         return True  # joint springs act on qd and q alone (tau), in any frame
@@ -256,28 +237,25 @@ def _set_floating_origin(p, model, L) -> None:
     p.recentre_axis = L.vec3(*axis)
 
 
-def _set_tree_arrays(p, model, spring_mode: str, device: str) -> None:
-    """The model's per-body flags that kernels/simd.py reads from LaneParams."""
+def _set_tree_arrays(p, model, spring_mode: str, device: str, *,
+                     chain_handover: bool = True) -> None:
+    """The model's per-body flags that kernels/simd.py reads from LaneParams
+    (``chain_handover``: see :func:`_chain_child`)."""
     p.joint_rot_identity = _joint_rot_identity(model, device)
     p.body_spring, p.spring_in_pass = _springs_in_tree_pass(model, spring_mode, device)
-    p.chain_child = _chain_child(model, device)
+    p.chain_child = _chain_child(model, device, handover=chain_handover)
 
 
-def _chain_child(model, device: str):
+def _chain_child(model, device: str, *, handover: bool = True):
     """1 where body b + 1 is body b's only child (a link of a chain): at one lane per thread
     the ABA passes values between the two in registers (simd.articulated_body_chained).
-    ``WARP_EP_CHAIN_HANDOVER=0`` sets none (every value through scratch, as before the
-    hand-over; the same results), to time the hand-over without compiling another kernel."""
+    ``handover=False`` flags none, so every value goes through scratch: the same kernel and the
+    same results by another route, which is what the tests compare the hand-over against."""
     parent = np.asarray(model.parent)
     n = len(parent)
     children = np.bincount(parent[parent >= 0], minlength=n)
-    flags = np.array([b + 1 < n and parent[b + 1] == b and children[b] == 1 for b in range(n)],
-                     np.int32)
-    handover = os.environ.get("WARP_EP_CHAIN_HANDOVER", "1")
-    if handover not in ("0", "1"):
-        raise InputError("WARP_EP_CHAIN_HANDOVER", handover, "must be '0', '1' or unset")
-    if handover == "0":
-        flags[:] = 0
+    flags = np.array([handover and b + 1 < n and parent[b + 1] == b and children[b] == 1
+                      for b in range(n)], np.int32)
     return sim.to_device(flags, sim.warp().int32, device)
 
 
@@ -363,10 +341,13 @@ def lane_gait(K, rule, N: int, device: str = "cpu"):
 
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
                           ground=None, width: int | None = None,
-                          device: str = "cpu", link_frame: bool | None = None) -> np.ndarray:
+                          device: str = "cpu", link_frame: bool | None = None,
+                          chain_handover: bool = True) -> np.ndarray:
     """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
     (with ``ground``, anchors at the world origin, not moved). At one lane, ``link_frame``
-    picks the link-frame or the world-frame kernel (None: the one simulate would take)."""
+    picks the link-frame or the world-frame kernel (None: the one simulate would take) and
+    ``chain_handover=False`` sends every value through scratch instead of handing chain links'
+    values on in registers (see :func:`_chain_child`)."""
     sim.warp()  # initialises Warp
     from warp_ep.kernels import get_simd_kernels
 
@@ -383,7 +364,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
         return lane_array(values, width, L.lane, device)
 
     p = S_.LaneParams()
-    _set_tree_arrays(p, model, spring_mode, device)
+    _set_tree_arrays(p, model, spring_mode, device, chain_handover=chain_handover)
     p.stiffness, p.damping = lanes(stiffness, (M, S)), lanes(damping, (M, S))
     p.spring_mode = {"muscle": 0, "joint": 1}[spring_mode]
     x = S_.LaneState()

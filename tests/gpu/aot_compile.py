@@ -6,9 +6,10 @@ per lane module on one core; Warp's NVRTC needs no GPU and no driver).
 
 writes Warp's kernel cache layout under CACHE_DIR/<warp version>/; on the GPU machine copy it
 into ~/.cache/warp (or set WARP_CACHE_PATH=CACHE_DIR), and Warp loads the cubins instead of
-compiling, as long as the module hashes match (same sources, same options). The register cap
-of the one-lane time step (WARP_EP_CUDA_MAX_REGISTERS, kernels/simd_step.py) is part of the
-hash: run once per cap to be timed. So is the block size (Warp compiles a module per block
+compiling, as long as the module hashes match (same sources, same options). The register caps
+of the one-lane time steps (CUDA_MAX_REGISTERS and CUDA_MAX_REGISTERS_WORLD, kernels/simd_step.py)
+are part of the hash: --max-registers N compiles both at cap N (bench_lanes.py --max-registers
+N), once per cap to be timed. So is the block size (Warp compiles a module per block
 size): --block-dim N for launches with N threads per block (bench_lanes.py --block-dim N; the
 default is Warp's 256). --scalar also compiles the scalar (one instance per thread) kernels,
 for the CUDA tests.
@@ -25,14 +26,20 @@ def main():
     ap.add_argument("cache_dir")
     ap.add_argument("--scalar", action="store_true")
     ap.add_argument("--block-dim", type=int, default=256)
+    ap.add_argument("--max-registers", type=int, default=None,
+                    help="register cap of both one-lane time steps (0: none; default: "
+                         "kernels/simd_step.py's)")
     ap.add_argument("--check", action="store_true",
                     help="compile nothing: say which of these cubins CACHE_DIR lacks (exit 1 if any)")
     args = ap.parse_args()
     wp.config.kernel_cache_dir = args.cache_dir
     wp.config.quiet = True
     wp.init()
-    from warp_ep.kernels import get_kernels, get_simd_kernels
+    from warp_ep.kernels import get_kernels, get_simd_kernels, simd_step
     from warp_ep.kernels.simd_step import cuda_register_cap
+
+    if args.max_registers is not None:  # read when get_simd_kernels builds the time steps
+        simd_step.CUDA_MAX_REGISTERS = simd_step.CUDA_MAX_REGISTERS_WORLD = args.max_registers
 
     from warp._src.context import user_modules  # not public API; a tool, not the package
 

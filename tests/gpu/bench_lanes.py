@@ -9,7 +9,10 @@ instances per thread (21-entry symmetric inertias, 3x3 rotations; one thread per
 W = 1). Timed as ``warp-ep bench`` (warp_ep.bench): the whole simulate call (rest lengths,
 uploads, the launch, read-back, energy of the two recorded frames) after a 10-step warm-up that
 excludes compilation, median of --repeats. On CUDA a "kernel_info" line per kernel: registers
-per thread and spilled (local) bytes.
+per thread and spilled (local) bytes. --max-registers N builds both one-lane time steps at
+register cap N instead of kernels/simd_step.py's; --world-frame runs every model on the
+world-frame one-lane kernel, also those that warp_ep.simd.uses_link_frame sends to the link
+frame.
 """
 
 import argparse
@@ -19,6 +22,7 @@ import time
 
 import warp_ep.simd as simd_module
 from warp_ep import simulator as sim
+from warp_ep.kernels import simd_step
 from warp_ep.batch import simulate
 from warp_ep.bench import bench_batch, bench_ground
 from warp_ep.models import get_model
@@ -82,7 +86,15 @@ def main():
     ap.add_argument("--no-scalar", action="store_true", help="time the lane kernel only")
     ap.add_argument("--block-dim", type=int, action="append",
                     help="threads per CUDA block of the simulate launches (default: Warp's 256)")
+    ap.add_argument("--max-registers", type=int, default=None,
+                    help="register cap of both one-lane time steps (0: none)")
+    ap.add_argument("--world-frame", action="store_true",
+                    help="the world-frame one-lane kernel for every model")
     args = ap.parse_args()
+    if args.max_registers is not None:  # read when the kernels are built, below
+        simd_step.CUDA_MAX_REGISTERS = simd_step.CUDA_MAX_REGISTERS_WORLD = args.max_registers
+    if args.world_frame:  # simulate_simd asks this which one-lane kernel to launch
+        simd_module.uses_link_frame = lambda *args, **kwargs: False
     models = args.model or ["humanoid", "humanoid-walk"]
     batches = args.batch or [8192, 32768, 131072]
     widths = args.width or [1, 2]
