@@ -65,6 +65,17 @@ def test_reach_config_file_and_unknown_key(tmp_path):
     assert proc.returncode == 2 and "targest" in proc.stderr
 
 
+def test_verbose_shows_warps_start_up_and_module_loads(tmp_path):
+    """Warp's banner and its line per module loaded are off by default (a run loads several
+    modules); the global --verbose, before the command, turns them on."""
+    args = ("reach", "--targets", "0.45,-0.2", "--duration", "0.05", "--no-progress")
+    quiet = run_cli(*args, "--out", str(tmp_path / "quiet"))
+    verbose = run_cli("--verbose", *args, "--out", str(tmp_path / "verbose"))
+    for line in ("initialized:", "load on device"):
+        assert line in verbose.stdout and line not in quiet.stdout, line
+    assert "run folder" in verbose.stdout
+
+
 def test_export_mjcf_command(tmp_path):
     out = tmp_path / "arm3.xml"
     run_cli("export-mjcf", "arm3", str(out))

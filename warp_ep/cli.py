@@ -62,9 +62,16 @@ def load_reach_config(path: str) -> dict:
 
 @click.group()
 @click.version_option(package_name="warp-ep")
-def main():
+@click.option("--verbose", is_flag=True,
+              help="show Warp's start-up banner and a line per kernel module loaded, "
+                   "'(compiled)' or '(cached)'")
+def main(verbose):
     """warp-ep: batched Equilibrium-Point simulator (Gu & Ballard). Runs on the CPU by default;
     pass --device cuda to use a GPU."""
+    if verbose:
+        from . import simulator
+
+        simulator.set_warp_verbose(True)
 
 
 @main.command()

@@ -5,7 +5,6 @@ Nothing here knows about tasks; :mod:`warp_ep.batch` and :mod:`warp_ep.plan` cal
 
 from __future__ import annotations
 
-import os
 from contextlib import contextmanager
 from functools import lru_cache
 
@@ -16,17 +15,32 @@ from .models import Model
 
 PRECISIONS = ("float32", "float64")
 
+#: whether Warp prints its start-up banner and a line per module loaded, "(cached)" or
+#: "(compiled)" (warnings and errors show either way); off, because a batch run loads a dozen
+#: modules. Set by :func:`set_warp_verbose` (``warp-ep --verbose``), e.g. to see whether a GPU
+#: run compiled its kernels or loaded them from the kernel cache.
+_warp_verbose = False
+
+
+def set_warp_verbose(verbose: bool = True) -> None:
+    """Turn Warp's start-up and module-load messages on or off in this process (worker
+    processes start with them off). Before Warp is initialised this includes the banner."""
+    global _warp_verbose
+    _warp_verbose = bool(verbose)
+    if _warp.cache_info().currsize:  # already initialised: takes effect from the next message
+        _configure_messages(_warp())
+
+
+def _configure_messages(wp) -> None:
+    wp.config.quiet = not _warp_verbose  # the switch of older Warp releases; newer read log_level
+    wp.config.log_level = wp.LOG_INFO if _warp_verbose else wp.LOG_WARNING
+
 
 @lru_cache(maxsize=None)
 def _warp():
     import warp as wp
 
-    # no start-up banner and no per-module load lines (warnings and errors still show);
-    # WARP_EP_WARP_VERBOSE=1 keeps them, e.g. to see whether a GPU run compiled its modules
-    # or loaded them from the kernel cache ("(cached)" / "(compiled)")
-    if os.environ.get("WARP_EP_WARP_VERBOSE", "0") != "1":
-        wp.config.quiet = True
-        wp.config.log_level = wp.LOG_WARNING
+    _configure_messages(wp)
     wp.init()
     return wp
 
