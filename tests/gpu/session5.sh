@@ -5,7 +5,7 @@
 # lanes: tests/gpu/bench_lanes.py (widths 1 and 2, blocks of 64 and 256 threads, registers);
 # old: the same bench from a copy of an earlier commit in .gpu/old (git archive, carried);
 # tests: pytest -m cuda; mujoco: warp-ep bench --vs-mujoco with both kernels at 32768;
-# sweep: tests/gpu/sweep_1m.sh with the lane kernel (WARP_EP_CUDA_AUTO=simd), 8 workers.
+# sweep: tests/gpu/sweep_1m.sh with the lane kernel (the default on CUDA), 8 workers.
 # Writes $OUT/gpu.txt and one .jsonl / .txt per mode (stderr: $OUT/*_err.txt).
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
@@ -32,5 +32,5 @@ mujoco)
     done
     tail -5 $OUT/bench_err.txt ;;
 sweep)
-    WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
+    bash tests/gpu/sweep_1m.sh 8 ;;
 esac

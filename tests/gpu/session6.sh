@@ -19,8 +19,7 @@
 #   set the cost model's counted bytes against what DRAM really moves (skipped without ncu);
 # ab: the lane kernel's own rate (131072 x 4000 steps, humanoid and humanoid-walk) at this commit
 #   and at the commit in .gpu/old (git archive, carried; session 6: 9cf8f80, before the chain-link
-#   register hand-over), the old one first, then HEAD with WARP_EP_CHAIN_HANDOVER=0 (pass 2/3
-#   through scratch, same compiled kernel), in one call;
+#   register hand-over), the old one first, then HEAD, in one call;
 # first: tests, sweep and the MuJoCo Warp ratio (65536 x 1000) in one call (timeouts keep it
 #   under the 600 s a call may run; what finished is in $OUT either way);
 # last: the humanoid's long rate, the lane kernel's CUDA tests, the MuJoCo Warp ratio (~400 s);
@@ -36,8 +35,6 @@ case "${1:-tests}" in
 last)
     timeout 140 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 131072 \
         --steps 4000 --repeats 1 --no-scalar 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
-    WARP_EP_CHAIN_HANDOVER=0 timeout 40 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 \
-        --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/long_err.txt | tee -a $OUT/long.jsonl
     timeout 150 python3 -m pytest -q -s -m cuda tests/test_cuda.py -k "lane or outputs or layouts" \
         -p no:cacheprovider 2>&1 | tail -30 > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
     timeout 100 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
@@ -51,11 +48,11 @@ one)
     timeout 100 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
         --device cuda --kernel simd --vs-mujoco --repeats 2 2>>$OUT/bench_err.txt \
         | tee -a $OUT/bench.jsonl
-    WARP_EP_CUDA_AUTO=simd timeout 110 bash tests/gpu/sweep_1m.sh 8 ;;
+    timeout 110 bash tests/gpu/sweep_1m.sh 8 ;;
 first)
     timeout 235 python3 -m pytest -q -s -m cuda tests/ -p no:cacheprovider 2>&1 | tail -40 \
         > $OUT/cuda_tests.txt; tail -3 $OUT/cuda_tests.txt
-    WARP_EP_CUDA_AUTO=simd timeout 150 bash tests/gpu/sweep_1m.sh 8
+    timeout 150 bash tests/gpu/sweep_1m.sh 8
     timeout 45 python3 tests/perf/reach_shard_profile.py 65536 30 cuda 2>&1 | grep -v "^Warp\|^Module" \
         > $OUT/shard_profile.txt
     timeout 130 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
@@ -101,14 +98,9 @@ ab)
     echo "new: $(git rev-parse --short HEAD)" | tee -a $OUT/ab.jsonl
     timeout 280 python3 tests/gpu/bench_lanes.py --model humanoid --model humanoid-walk --width 1 \
         --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl
-    echo "new, WARP_EP_CHAIN_HANDOVER=0 (pass 2/3 through scratch; same kernel)" | tee -a $OUT/ab.jsonl
-    WARP_EP_CHAIN_HANDOVER=0 timeout 60 python3 tests/gpu/bench_lanes.py --model humanoid --width 1 \
-        --batch 131072 --steps 4000 --repeats 1 --no-scalar 2>>$OUT/ab_err.txt | tee -a $OUT/ab.jsonl
     tail -5 $OUT/ab_err.txt ;;
 sweep)
-    WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 8 ;;
+    bash tests/gpu/sweep_1m.sh 8 ;;
 sweep16)
-    WARP_EP_CUDA_AUTO=simd bash tests/gpu/sweep_1m.sh 16 ;;
-sweep-scalar)
-    WARP_EP_CUDA_AUTO=scalar bash tests/gpu/sweep_1m.sh 8 ;;
+    bash tests/gpu/sweep_1m.sh 16 ;;
 esac

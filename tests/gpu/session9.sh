@@ -6,16 +6,16 @@
 #   bash tests/gpu/session9.sh first   (~400 s) the lane kernels' own rates, 131072 x 4000
 #        steps: humanoid (link frame, cap 128) and walker (world frame; no cap until the
 #        fourth call, 128 since) at the defaults; the humanoid on the world-frame kernel at its session-7 best (cap 128,
-#        WARP_EP_LINK_FRAME=0); the link frame at caps 0 and 80; where the whole call's fixed
+#        bench_lanes.py --world-frame); the link frame at caps 0 and 80; where the whole call's fixed
 #        cost goes (tests/gpu/fixed_cost.py); the MuJoCo Warp ratio at the defaults (65536 x
 #        1000, same process; MuJoCo Warp compiles cold, ~90 s); Nsight Compute's stall reasons
 #        of the link-frame kernel.
-#   bash tests/gpu/session9.sh second [CAP]   (~350 s) every CUDA test, the 10^6-reach sweep,
-#        the MuJoCo Warp ratio at 131072 x 1000 (CAP: WARP_EP_CUDA_MAX_REGISTERS for all).
+#   bash tests/gpu/session9.sh second   (~350 s) every CUDA test, the 10^6-reach sweep,
+#        the MuJoCo Warp ratio at 131072 x 1000, at the default register caps.
 # Cubins compiled here beforehand (python tests/gpu/aot_compile.py .gpu/cache [--scalar], with
-# WARP_EP_CUDA_MAX_REGISTERS=0|80|128 for the variants; --check says whether they match).
+# --max-registers 0|80|128 for the variants; --check says whether they match).
 set -uo pipefail
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 WARP_EP_WARP_VERBOSE=1
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 python3 -m pip install -q --no-deps --no-index --no-build-isolation -e . >/dev/null 2>&1 || true
 log=$OUT/log.txt
 step() { echo "== $(date +%T) $*" | tee -a $log; }
@@ -37,10 +37,10 @@ first)
     step "defaults: humanoid on the link frame (cap 128), walker on the world frame (no cap)"
     lanes defaults --model humanoid --model humanoid-walk
     step "humanoid on the world-frame kernel at cap 128 (session 7's best: 102.9 M/s)"
-    WARP_EP_LINK_FRAME=0 WARP_EP_CUDA_MAX_REGISTERS=128 lanes world_cap128 --model humanoid
+    lanes world_cap128 --model humanoid --world-frame --max-registers 128
     for cap in 0 80; do
         step "humanoid on the link frame at cap $cap"
-        WARP_EP_CUDA_MAX_REGISTERS=$cap lanes link_cap$cap --model humanoid
+        lanes link_cap$cap --model humanoid --max-registers $cap
     done
     step "the whole call's stages, humanoid 65536 x 1000"
     timeout 60 python3 tests/gpu/fixed_cost.py --model humanoid --batch 65536 --steps 1000 \
@@ -53,19 +53,15 @@ first)
         --section WarpStateStats --section SchedulerStats --section Occupancy \
         --section LaunchStats --section MemoryWorkloadAnalysis --section SpeedOfLight \
         python3 tests/gpu/bench_lanes.py --model humanoid --width 1 --batch 65536 --steps 200 \
-        --repeats 1 --no-scalar 2>&1 | grep -v "^Module" | tail -150 >> $log
-    grep -c "(compiled)" $log $OUT/err.txt ;;
+        --repeats 1 --no-scalar 2>&1 | grep -v "^Module" | tail -150 >> $log ;;
 second)
-    cap=${2:-}
-    [ -n "$cap" ] && export WARP_EP_CUDA_MAX_REGISTERS=$cap
-    step "CUDA tests (register cap ${cap:-default})"
+    step "CUDA tests"
     timeout 150 python3 -m pytest -o addopts="" -q -m cuda tests/ \
         -p no:cacheprovider 2>&1 | grep -v "^Module" | tail -30 >> $log
-    step "sweep 10^6 reaches, 8 workers (register cap ${cap:-default})"
-    WARP_EP_WARP_VERBOSE=0 WARP_EP_CUDA_AUTO=simd timeout 100 \
-        bash tests/gpu/sweep_1m.sh 8 2>&1 | tee -a $log
-    step "bench vs MuJoCo Warp (register cap ${cap:-default}), humanoid 131072 x 1000"
-    ratio "cap_${cap:-default}_131072" 131072 ;;
+    step "sweep 10^6 reaches, 8 workers"
+    timeout 100 bash tests/gpu/sweep_1m.sh 8 2>&1 | tee -a $log
+    step "bench vs MuJoCo Warp, humanoid 131072 x 1000"
+    ratio "cap_default_131072" 131072 ;;
 esac
 # third: the first call's headline figures again on another card (H100 if lent): the lane
 # kernels' own rates at the defaults, the humanoid on the world-frame kernel, the MuJoCo Warp
@@ -75,7 +71,7 @@ if [ "${1:-}" = third ]; then
     step "defaults: humanoid (link frame, cap 128), walker (world frame, no cap)"
     lanes defaults --model humanoid --model humanoid-walk
     step "humanoid on the world-frame kernel at cap 128"
-    WARP_EP_LINK_FRAME=0 WARP_EP_CUDA_MAX_REGISTERS=128 lanes world_cap128 --model humanoid
+    lanes world_cap128 --model humanoid --world-frame --max-registers 128
     step "bench vs MuJoCo Warp at the defaults, humanoid 65536 x 1000, 3 repeats"
     timeout 200 python3 -m warp_ep.cli bench --model humanoid --batch 65536 --steps 1000 \
         --device cuda --kernel simd --vs-mujoco --repeats 3 2>>$OUT/err.txt | grep -v "^Module" \
@@ -90,7 +86,7 @@ if [ "${1:-}" = walker ]; then
     nvidia-smi --query-gpu=name,clocks.max.sm,memory.total --format=csv,noheader | tee -a $log
     for cap in 0 128; do
         step "walker on the world-frame kernel at cap $cap"
-        WARP_EP_CUDA_MAX_REGISTERS=$cap lanes world_cap$cap --model humanoid-walk
+        lanes world_cap$cap --model humanoid-walk --max-registers $cap
     done
     step "CUDA lane parity tests"
     timeout 100 python3 -m pytest -o addopts="" -q -m cuda tests/test_cuda.py -k "lane_kernel or layouts" \
