@@ -75,16 +75,19 @@ SIMD_WIDTHS = (1, 2, 4, 8, 16)  # 8 on the CPU, 1 on a GPU (warp_ep/simd.py)
 
 
 @lru_cache(maxsize=None)
-def get_simd_kernels(width: int = 8, precision: str = "float32") -> SimpleNamespace:
+def get_simd_kernels(width: int = 8, precision: str = "float32",
+                     objects: bool = False) -> SimpleNamespace:
     """The lane path's algebra, structs and kernels for ``width`` lanes of ``precision``; the
-    same module compiles for the CPU and for CUDA."""
+    same module compiles for the CPU and for CUDA. ``objects``: the kernels that also carry
+    the free cylinder and static boxes (simd_objects.py; Warp modules of their own)."""
     if width not in SIMD_WIDTHS:
         raise ValueError(f"SIMD width must be one of {SIMD_WIDTHS}, got {width!r}")
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
     lanes = make_lanes(width, precision)
-    structs = get_kernels(precision).structs
-    simd = make_simd(lanes, structs)
+    scalar_kernels = get_kernels(precision)
+    structs = scalar_kernels.structs
+    simd = make_simd(lanes, scalar_kernels, objects)
     frames = make_simd_frames(lanes, structs, simd)
 
     @lru_cache(maxsize=None)
@@ -92,11 +95,11 @@ def get_simd_kernels(width: int = 8, precision: str = "float32") -> SimpleNamesp
         """The time step's kernels: at one lane per thread (CUDA) over the link-frame ABA where
         the model allows it (warp_ep/simd.py decides), else the world-frame one; each
         (frame, integrator) its own Warp module, compiled on first use."""
-        return make_simd_step(lanes, structs, simd, link_frame=link_frame and width == 1,
-                              integrator=integrator)
+        link_frame = link_frame and width == 1 and not objects  # (objects: world poses)
+        return make_simd_step(lanes, structs, simd, link_frame=link_frame, integrator=integrator)
 
-    return SimpleNamespace(width=width, precision=precision, lanes=lanes, simd=simd,
-                           gait=simd.gait, step=time_step(width == 1),
+    return SimpleNamespace(width=width, precision=precision, objects=objects, lanes=lanes,
+                           simd=simd, gait=simd.gait, step=time_step(width == 1),
                            step_world=time_step(False), time_step=time_step, frames=frames)
 
 

@@ -52,7 +52,7 @@ BISECTION_ITERATIONS = 20
 
 
 def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
-    scalar, vec3 = T.scalar, T.vec3
+    scalar, vec3, vec6 = T.scalar, T.vec3, T.vec6
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
 
     @wp.struct
@@ -198,16 +198,17 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
 
     @wp.func
     def end_force(i: int, cap: Capsule, slot: int, j: int, box: Box, x: vec3, c: BoxContact,
-                  update: int, s: Scratch):
+                  update: int, body_velocity: vec6):
         """(f_n, force on the body, world point) of one end of the contact interval of capsule
         ``cap`` with box j, at axis point x, carrying half of the capsule's law; ``slot`` =
-        2 capsule + end indexes its anchor."""
+        2 capsule + end indexes its anchor; ``body_velocity`` the capsule body's spatial
+        velocity (world)."""
         dist, normal, point = point_box(x, box.center, box.half)
         delta = cap.radius - dist
         force = vec3()
         f_n = scalar(0.0)
         if delta > scalar(0.0):
-            v = sp.point_velocity(s.vel[i, cap.body], point)  # the box is at rest
+            v = sp.point_velocity(body_velocity, point)  # the box is at rest
             if update != 0 and c.anchored[i, slot, j] == 0:
                 c.anchor[i, slot, j] = point
                 c.anchored[i, slot, j] = 1
@@ -222,40 +223,55 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
         return f_n, force, point
 
     @wp.func
+    def capsule_box(i: int, k: int, j: int, c: BoxContact, update: int, a: vec3, b: vec3,
+                    body_velocity: vec6):
+        """(sum of f_n, spatial force on the body at the world origin) of capsule k, its
+        segment from ``a`` to ``b`` (world), against box j of instance i: the two ends of the
+        contact interval each carry half of the capsule's law."""
+        cap = c.capsules[k]
+        box = c.boxes[i, j]
+        total = scalar(0.0)
+        wrench = vec6()
+        deepest = scalar(-1.0)
+        t_left = scalar(0.0)
+        t_right = scalar(0.0)
+        if may_touch(a, b, cap.radius, box.center, box.half):
+            t_left, t_right, deepest = segment_box_interval(a, b, box.center, box.half,
+                                                            cap.radius, c.spread)
+        if deepest > scalar(0.0):
+            for end in range(2):
+                t = t_left
+                if end == 1:
+                    t = t_right
+                f_n, force, point = end_force(i, cap, 2 * k + end, j, box, a + t * (b - a), c,
+                                              update, body_velocity)
+                if f_n > scalar(0.0):
+                    wrench = wrench + sp.force_at(point, force)
+                    total = total + f_n
+        elif update != 0:
+            c.anchored[i, 2 * k, j] = 0
+            c.anchored[i, 2 * k + 1, j] = 0
+        return total, wrench
+
+    @wp.func
     def apply_boxes(m: ModelArrays, i: int, c: BoxContact, update: int, s: Scratch):
         """Add every capsule's box forces to s.f_ext (needs kinematics and body velocities);
         at ``update``, record each box's total normal force. Called only when c.enabled."""
         for j in range(c.n_boxes[i]):
-            box = c.boxes[i, j]
             total = scalar(0.0)
             for k in range(c.capsules.shape[0]):
-                cap = c.capsules[k]
-                a = kin.world_point(i, cap.body, cap.start, s)
-                b = kin.world_point(i, cap.body, cap.end, s)
-                deepest = scalar(-1.0)
-                t_left = scalar(0.0)
-                t_right = scalar(0.0)
-                if may_touch(a, b, cap.radius, box.center, box.half):
-                    t_left, t_right, deepest = segment_box_interval(a, b, box.center, box.half,
-                                                                    cap.radius, c.spread)
-                if deepest > scalar(0.0):
-                    for end in range(2):
-                        t = t_left
-                        if end == 1:
-                            t = t_right
-                        f_n, force, point = end_force(i, cap, 2 * k + end, j, box,
-                                                      a + t * (b - a), c, update, s)
-                        if f_n > scalar(0.0):
-                            s.f_ext[i, cap.body] = s.f_ext[i, cap.body] + sp.force_at(point,
-                                                                                      force)
-                            total = total + f_n
-                elif update != 0:
-                    c.anchored[i, 2 * k, j] = 0
-                    c.anchored[i, 2 * k + 1, j] = 0
+                body = c.capsules[k].body
+                f_n, wrench = capsule_box(i, k, j, c, update,
+                                          kin.world_point(i, body, c.capsules[k].start, s),
+                                          kin.world_point(i, body, c.capsules[k].end, s),
+                                          s.vel[i, body])
+                s.f_ext[i, body] = s.f_ext[i, body] + wrench
+                total = total + f_n
             if update != 0:
                 c.normal_force[i, j] = total
 
     return SimpleNamespace(BoxContact=BoxContact, Capsule=Capsule, Box=Box,
                            box_signed_distance=box_signed_distance,
                            point_box=point_box, segment_box_interval=segment_box_interval,
-                           may_touch=may_touch, end_force=end_force, apply_boxes=apply_boxes)
+                           may_touch=may_touch, end_force=end_force, capsule_box=capsule_box,
+                           apply_boxes=apply_boxes)

@@ -29,7 +29,7 @@ import warp as wp
 
 
 def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
-    scalar, vec3 = T.scalar, T.vec3
+    scalar, vec3, vec6 = T.scalar, T.vec3, T.vec6
     ModelArrays, Scratch = st.ModelArrays, st.Scratch
     FreeBody = fb.FreeBody
 
@@ -157,12 +157,15 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         return dist, normal, surface
 
     @wp.func
-    def shape_force(m: ModelArrays, i: int, k: int, c: ObjectContact, update: int, s: Scratch):
-        """(f_n, force on the hand body, world point) of hand shape k against the cylinder."""
+    def shape_force_at(i: int, k: int, c: ObjectContact, update: int, a_world: vec3,
+                       b_world: vec3, body_velocity: vec6):
+        """(f_n, force on the hand body, world point) of hand shape k against the cylinder of
+        instance i, the shape's segment running from ``a_world`` to ``b_world`` on a hand body
+        of spatial velocity ``body_velocity`` (world); at ``update`` its anchor and normal
+        force are kept."""
         b = c.body
-        body = c.shape_body[k]
-        a_local = fb.to_local(b, i, kin.world_point(i, body, c.shape_from[k], s))
-        b_local = fb.to_local(b, i, kin.world_point(i, body, c.shape_to[k], s))
+        a_local = fb.to_local(b, i, a_world)
+        b_local = fb.to_local(b, i, b_world)
         h = b.half_height[i]
         t = segment_parameter(a_local, b_local, vec3(scalar(0.0), scalar(0.0), -h),
                               vec3(scalar(0.0), scalar(0.0), h))
@@ -174,7 +177,7 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         point = fb.to_world(b, i, surface)
         if delta > scalar(0.0):
             normal = wp.quat_rotate(b.rot[i], n_local)
-            v_rel = sp.point_velocity(s.vel[i, body], point) - fb.velocity_at(b, i, point)
+            v_rel = sp.point_velocity(body_velocity, point) - fb.velocity_at(b, i, point)
             if update != 0 and c.anchored[i, k] == 0:
                 c.anchor[i, k] = surface
                 c.anchored[i, k] = 1
@@ -190,6 +193,13 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         if update != 0:
             c.normal_force[i, k] = f_n
         return f_n, force, point
+
+    @wp.func
+    def shape_force(m: ModelArrays, i: int, k: int, c: ObjectContact, update: int, s: Scratch):
+        """shape_force_at with the shape's pose and velocity from the scalar kernel's scratch."""
+        body = c.shape_body[k]
+        return shape_force_at(i, k, c, update, kin.world_point(i, body, c.shape_from[k], s),
+                              kin.world_point(i, body, c.shape_to[k], s), s.vel[i, body])
 
     @wp.func
     def apply_hand_object(m: ModelArrays, i: int, c: ObjectContact, update: int, s: Scratch):
@@ -262,6 +272,7 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
 
     return SimpleNamespace(ObjectContact=ObjectContact, contact_law=contact_law,
                            segment_parameter=segment_parameter, point_cylinder=point_cylinder,
-                           shape_force=shape_force, apply_hand_object=apply_hand_object,
+                           shape_force=shape_force, shape_force_at=shape_force_at,
+                           apply_hand_object=apply_hand_object,
                            apply_table=apply_table, step_object=step_object,
                            grip_force=grip_force, rim_point=rim_point)

@@ -34,15 +34,21 @@ import warp as wp
 from .simd_contacts import make_simd_contacts
 from .simd_gait import make_simd_gait
 from .simd_link import make_simd_link
+from .simd_objects import make_simd_objects
 
 
-def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
+def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> SimpleNamespace:
+    """The lane dynamics over ``L`` with the scalar kernels ``K`` of the same precision (their
+    model struct; with ``objects``, their cylinder and box structs and contact laws,
+    simd_objects.py, in a Warp module of its own)."""
+    st = K.structs
     W = L.width
     real = L.real
     lane, ilane, lane3, lane33, lane_inertia = L.lane, L.ilane, L.lane3, L.lane33, L.lane_inertia
     ModelArrays = st.ModelArrays  # the model struct of the scalar kernels, same precision
     # one Warp module per (width, precision); float32 keeps the plain name
-    module = f"warp_ep_simd{W}" + ("" if L.precision == "float32" else "_" + L.precision)
+    module = f"warp_ep_simd{W}" + ("" if L.precision == "float32" else "_" + L.precision) + \
+        ("_objects" if objects else "")
 
     @wp.struct
     class LaneScratch:
@@ -81,7 +87,8 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
             return L.broadcast3(point)
         return L.load3(s.pos, g, body) + L.rotate_const(L.load33(s.rot, g, body), point)
 
-    contacts = make_simd_contacts(L, ModelArrays, LaneScratch, world_point)
+    lane_objects = make_simd_objects(L, K, LaneScratch) if objects else None
+    contacts = make_simd_contacts(L, ModelArrays, LaneScratch, world_point, lane_objects)
     LaneContact = contacts.LaneContact
     gait = make_simd_gait(L, ModelArrays, LaneScratch, LaneContact)
     LaneGait = gait.LaneGait
@@ -143,6 +150,13 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
         record_qd: int  # 0: qd and rest are not needed (simulate(outputs=...)), not written
         record_rest: int
         contact_force: wp.array3d(dtype=lane)  # [group, frame, sphere] normal force, N
+        if objects:  # instance-major, [instance, frame, ...] (simd_objects.py)
+            object_pose: wp.array3d(dtype=real)  # centre (m) and quaternion x, y, z, w
+            object_velocity: wp.array3d(dtype=real)  # linear, angular (world)
+            object_force: wp.array3d(dtype=real)  # [.., shape] each hand shape's f_n, N
+            hand_force: wp.array3d(dtype=real)  # the hand's total force on it, N
+            table_force: wp.array2d(dtype=real)  # the table's total normal force, N
+            box_force: wp.array3d(dtype=real)  # [.., box] the body's normal force on it, N
 
     # ---- kinematics, velocities, springs, ABA --------------------------------------------------
     @wp.func
@@ -529,5 +543,5 @@ def make_simd(L: SimpleNamespace, st: SimpleNamespace) -> SimpleNamespace:
                            forward_dynamics=forward_dynamics, forward_kinematics=forward_kinematics,
                            link=link,
                            body_velocities=body_velocities, world_point=world_point,
-                           body_momentum=body_momentum, gait=gait,
+                           body_momentum=body_momentum, gait=gait, objects=lane_objects,
                            module=module)

@@ -15,7 +15,10 @@ from types import SimpleNamespace
 import warp as wp
 
 
-def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point):
+def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point,
+                       objects=None):
+    """``objects``: the lane cylinder and boxes (simd_objects.py), whose structs then ride in
+    LaneContact and whose forces apply_contacts adds; None: ground contact alone."""
     W = L.width
     real = L.real
     lane, ilane, lane3 = L.lane, L.ilane, L.lane3
@@ -34,6 +37,9 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
         anchor: wp.array2d(dtype=lane3)  # [group, sphere] anchored contact point
         anchored: wp.array2d(dtype=ilane)  # 1 while the sphere touches the ground
         normal_force: wp.array2d(dtype=lane)  # [group, sphere] last f_n, N
+        if objects is not None:
+            obj: objects.ObjectContact  # the free cylinder and its contacts, per instance
+            boxes: objects.BoxContact  # static boxes against the body's capsules
 
     @wp.func
     def select3(mask: ilane, a: lane3, b: lane3):
@@ -110,13 +116,16 @@ def make_simd_contacts(L: SimpleNamespace, ModelArrays, LaneScratch, world_point
 
     @wp.func
     def apply_contacts(m: ModelArrays, g: int, c: LaneContact, update: int, s: LaneScratch):
-        """Add every contact sphere's ground force to the body's external force."""
+        """Add every contact sphere's ground force (and the cylinder's and boxes' forces, in
+        the kernels built with them) to the body's external force."""
         if c.enabled != 0:
             for k in range(m.n_contacts):
                 normal_force, force, point = sphere_force(m, g, k, c, update, s)
                 body = m.contact_body[k]
                 L.store3(s.f_n, g, body, L.load3(s.f_n, g, body) + L.cross3(point, force))
                 L.store3(s.f_f, g, body, L.load3(s.f_f, g, body) + force)
+        if wp.static(objects is not None):
+            objects.apply_objects(g, c.obj, c.boxes, update, s)
 
     return SimpleNamespace(LaneContact=LaneContact, sphere_force=sphere_force,
                            apply_contacts=apply_contacts)

@@ -58,6 +58,9 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     module = simd.module + ("_world" if W == 1 and not link_frame else "") + \
         ("_rk4" if rk4 else "")
     dynamics = simd.link.forward_dynamics if link_frame else simd.forward_dynamics
+    objects = simd.objects  # the free cylinder and boxes (simd_objects.py), or None
+    if link_frame and objects is not None:
+        raise ValueError("the cylinder and boxes need the world-frame time step")
     real = L.real
     lane, ilane = L.lane, L.ilane
     ModelArrays = st.ModelArrays
@@ -316,6 +319,30 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         return value
 
     @wp.func
+    def record_objects(c: LaneContact, r: LaneRecorder, i: int, frame: int):
+        """step.record_frame's cylinder and box frames of instance i (left NaN once stopped)."""
+        obj = c.obj
+        if obj.enabled != 0:
+            body = obj.body
+            pos = body.pos[i]
+            rot = body.rot[i]
+            vel = body.vel[i]
+            omega = body.omega[i]
+            for comp in range(3):
+                r.object_pose[i, frame, comp] = pos[comp]
+                r.object_velocity[i, frame, comp] = vel[comp]
+                r.object_velocity[i, frame, 3 + comp] = omega[comp]
+                r.hand_force[i, frame, comp] = obj.hand_force[i][comp]
+            for comp in range(4):
+                r.object_pose[i, frame, 3 + comp] = rot[comp]
+            for k in range(obj.n_shapes):
+                r.object_force[i, frame, k] = obj.normal_force[i, k]
+            r.table_force[i, frame] = obj.table_force[i]
+        if c.boxes.enabled != 0:
+            for j in range(c.boxes.n_boxes[i]):
+                r.box_force[i, frame, j] = c.boxes.normal_force[i, j]
+
+    @wp.func
     def record_frame(m: ModelArrays, p: LaneParams, x: LaneState, c: LaneContact,
                      r: LaneRecorder, g: int, frame: int, running: ilane, n_running: int):
         """q (the slide with the floating origin added), qd, rest lengths and contact forces of
@@ -331,6 +358,10 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         if r.record_rest != 0:
             for k in range(m.n_springs):
                 r.rest[g, frame, k] = recorded(x.rest[g, k], running, n_running)
+        if wp.static(objects is not None):
+            for l in range(W):
+                if running[l] != 0:
+                    record_objects(c, r, objects.instance(g, l), frame)
 
     @wp.func
     def running_lanes(x: LaneState, g: int):
@@ -384,11 +415,20 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
                         q = keep_stopped(q, q_old, running)
                     x.qd[g, j] = qd
                     x.q[g, j] = q
+            if wp.static(objects is not None):
+                if c.obj.enabled != 0:
+                    for l in range(W):
+                        if running[l] != 0:
+                            objects.step_object(c.obj, g, l, m.gravity, p.dt)
             gait.remember_kinematics(m, p.gait, g, s)  # before the shift (its frame)
             recentre(m, p, x, c, g, running)
             x.step[g] = x.step[g] + 1
             ramp_step = x.ramp_step[g]
             bad = diverged_lanes(m, p, x, g)
+            if wp.static(objects is not None):
+                for l in range(W):
+                    if not objects.object_finite(c.obj, g, l):
+                        bad[l] = 1
             fallen = fallen_lanes(p, s, g)
             status = x.status[g]
             for l in range(W):

@@ -309,7 +309,9 @@ def test_an_instance_without_boxes_is_unchanged_by_a_neighbour_with_one():
     desk = SolidBox(center=(0.55, 0.0, -0.25), half_extents=(0.15, 0.5, 0.1))
     batch = Batch.build(model, eps.q, stiffness=1e4, damping=470, ramp_steps=600)
     both = simulate(batch, duration=1.0, boxes=[[desk], None])
-    alone = simulate(batch.select([1]), duration=1.0, kernel="scalar")  # as with a box
+    # alone, with a box out of reach: the same kernel (the one built with boxes), no contact
+    far = SolidBox(center=(5.0, 0.0, 0.0), half_extents=(0.1, 0.1, 0.1))
+    alone = simulate(batch.select([1]), duration=1.0, boxes=[far])
     assert np.nanmax(both.box_force[0]) > 1.0  # instance 0 did hit its box
     assert np.isnan(both.box_force[1]).all()
     for key in ("q", "qd", "hand", "energy"):
@@ -425,12 +427,14 @@ def test_fingers_flexed_fast_into_a_box_stop_on_it(dt):
     assert force[-1] > 1.0 and np.ptp(force[-20:]) < 1e-3
 
 
-def test_the_simd_path_refuses_boxes_and_auto_falls_back_to_scalar():
+def test_a_box_out_of_reach_changes_nothing():
+    """The kernels built with boxes give, away from every box, the plain kernels' motion (the
+    same physics source; at most float32 round-off apart) and a zero box force."""
     model = get_model("arm3")
-    batch = Batch.build(model, np.tile(model.q_initial, (2, 1)), ramp_steps=100)
+    batch = Batch.build(model, np.tile(model.q_initial, (2, 1)) + 0.2, ramp_steps=100)
     far = SolidBox(center=(5.0, 0.0, 0.0), half_extents=(0.1, 0.1, 0.1))
-    with pytest.raises(InputError, match="solid boxes"):
-        simulate(batch, duration=0.05, boxes=[far], kernel="simd")
-    auto = simulate(batch, duration=0.05, boxes=[far])
-    scalar = simulate(batch, duration=0.05, kernel="scalar")
-    np.testing.assert_array_equal(auto.q, scalar.q)  # a far box: the scalar path, untouched
+    with_box = simulate(batch, duration=0.3, boxes=[far])
+    plain = simulate(batch, duration=0.3)
+    assert np.abs(plain.q[:, -1] - plain.q[:, 0]).max() > 0.05  # moving
+    np.testing.assert_allclose(with_box.q, plain.q, atol=1e-6, rtol=0)
+    assert (with_box.box_force == 0).all() and np.isnan(plain.box_force).all()

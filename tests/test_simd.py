@@ -270,7 +270,7 @@ def test_bench_names_the_kernel_that_ran():
     fast = bench_case("arm3", batch=20, steps=20, repeats=1)
     assert fast["kernel"] == "simd" and fast["instance_steps_per_s"] > 0
     rk4 = bench_case("arm3", batch=20, steps=20, repeats=1, integrator="rk4")
-    assert rk4["kernel"] == "scalar"
+    assert rk4["kernel"] == "simd"
     two = bench_case("arm3", batch=20, steps=20, repeats=1, workers=2, kernel="simd")
     assert two["kernel"] == "simd" and two["pool_seconds"] >= two["seconds"] > 0
     for case in (fast, rk4, two):  # the time-stepping launches are part of the whole call

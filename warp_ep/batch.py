@@ -391,6 +391,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
                                 record_every=record_every, max_speed=max_speed,
                                 settle_speed=settle_speed, launch_steps=chunk,
                                 ground=ground, fall_body=fall_body, fall_height=fall_height,
+                                cylinder=cylinder, table=table, hand_contact=hand_contact,
+                                boxes=boxes, box_contact=box_law,
                                 on_launch=None if bar is None else bar.update, device=device,
                                 precision=precision, integrator=integrator, outputs=outputs)
         if bar is not None:
@@ -501,14 +503,16 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
                      settle_speed, launch_steps, ground, fall_body, fall_height,
-                     on_launch=None, device="cpu", precision="float32", integrator="euler",
-                     outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
+                     cylinder=None, table=None, hand_contact=None, boxes=None,
+                     box_contact=None, on_launch=None, device="cpu", precision="float32",
+                     integrator="euler", outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
     """_simulate_one's result computed by the lane fast path (warp_ep/simd.py)."""
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
                         max_speed=max_speed, launch_steps=launch_steps, ground=ground,
-                        fall_body=fall_body, fall_height=fall_height, on_launch=on_launch,
-                        device=device, precision=precision, integrator=integrator,
-                        outputs=outputs)
+                        fall_body=fall_body, fall_height=fall_height, cylinder=cylinder,
+                        table=table, hand_contact=hand_contact, boxes=boxes,
+                        box_contact=box_contact, on_launch=on_launch, device=device,
+                        precision=precision, integrator=integrator, outputs=outputs)
     N, n_frames = len(batch), steps // record_every + 1
     model = batch.model
     status = out["status"].astype(np.int8)
@@ -518,7 +522,11 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         (np.abs(out["qd_final"]).max(axis=1) < settle_speed)
     status[settled] = SETTLED
 
-    def nan(name, *shape):  # what the lane path never simulates (cylinder): NaN frames
+    def nan(name, *shape):  # the cylinder's and boxes' frames (NaN in runs without them)
+        if name in out:
+            shape = out[name].shape[2:]
+            if name in outputs:
+                return out[name]
         if name not in outputs:
             return not_recorded(N, *shape, dtype=np.dtype(precision))
         return np.full((N, n_frames, *shape), np.nan, dtype=np.dtype(precision))
@@ -529,7 +537,7 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         energy=out["energy"], contact_force=out["contact_force"],
         object_pose=nan("object_pose", 7), object_velocity=nan("object_velocity", 6),
         object_force=nan("object_force", 0), hand_force=nan("hand_force", 3),
-        table_force=nan("table_force", 1)[..., 0], box_force=nan("box_force", 0),  # (N, F)
+        table_force=nan("table_force"), box_force=nan("box_force", 0),
         status=status,
         ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
         precision=precision, device=device, integrator=integrator)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import simulator as sim
-from .boxes import instance_boxes
+from .boxes import BoxContactLaw, box_struct, instance_boxes
 from .errors import InputError
 from .gait_rule import TARGETS
 from .trajectory import not_recorded
@@ -39,9 +39,6 @@ def unsupported_reason(batch, *, integrator, device, precision, ground=None, fal
                        cylinder=None, boxes=None) -> str | None:
     """Why the SIMD path cannot run this simulation (None: it can)."""
     checks = [
-        (cylinder is not None, "a free cylinder"),
-        (boxes is not None and any(len(b) for b in instance_boxes(boxes, len(batch))),
-         "solid boxes"),
     ]
     for failed, reason in checks:
         if failed:
@@ -100,6 +97,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
                   fall_height: float = 0.0, width: int | None = None,
                   launch_steps=None, on_launch=None, device: str = "cpu",
                   precision: str = "float32", integrator: str = "euler",
+                  cylinder=None, table=None, hand_contact=None, boxes=None, box_contact=None,
                   outputs=("q", "qd", "hand", "energy", "contact_force")) -> dict:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
     q, qd, hand, energy, contact_force (N, F, ...; those not in ``outputs`` with 0 frames and
@@ -110,10 +108,12 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     width = default_width(device, precision) if width is None else width
     from warp_ep.kernels import get_simd_kernels
 
-    K = get_simd_kernels(width, precision)
+    model, N = batch.model, len(batch)
+    per_instance_boxes = instance_boxes(boxes, N)
+    objects = cylinder is not None or any(len(b) for b in per_instance_boxes)
+    K = get_simd_kernels(width, precision, objects)
     L, S_ = K.lanes, K.simd
     real, np_real = L.real, NUMPY_REALS[precision]
-    model, N = batch.model, len(batch)
     n, S, E = model.n_dof, model.n_springs, batch.ep_q.shape[1]
     n_frames = steps // record_every + 1
     groups = -(-N // width)
@@ -137,9 +137,20 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, lanes(schedule[name], L.ilane, np.int32))
     p.push_amount = lanes(schedule["push_amount"])
-    _set_floating_origin(p, model, L)
+    _set_floating_origin(p, model, L, objects)
     p.gait = lane_gait(K, batch.gait, N, device)
     c = lane_contact(K, ground, model, N, device)
+    rows = groups * width  # instance-major object arrays, padded as the lanes are
+    if objects:
+        from .objects import object_structs  # (objects imports batch, which imports this)
+
+        padded = np.concatenate([np.arange(N), np.zeros(rows - N, dtype=int)])
+        _body, c.obj = object_structs(precision, model, rows, device,
+                                      None if cylinder is None else cylinder.select(padded, N),
+                                      table, hand_contact)
+        c.boxes, n_boxes = box_struct(precision, model, rows, device,
+                                      [per_instance_boxes[i] for i in padded],
+                                      box_contact or BoxContactLaw())
 
     x = S_.LaneState()
     x.q, x.qd = lanes(batch.q_initial), lanes(batch.qd_initial)
@@ -172,13 +183,21 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     r.q = nan_frames(n)
     r.qd, r.rest = nan_frames(n, r.record_qd), nan_frames(S, r.record_rest)
     r.contact_force = nan_frames(model.n_contacts)
+    object_frames = {}
+    if objects:  # [instance, frame, ...]
+        n_shapes = c.obj.n_shapes
+        for name, k in (("object_pose", 7), ("object_velocity", 6), ("object_force", n_shapes),
+                        ("hand_force", 3), ("table_force", 0), ("box_force", n_boxes)):
+            shape = (rows, n_frames, k) if k or name != "table_force" else (rows, n_frames)
+            object_frames[name] = sim.instance_zeros(shape, real, device, fill=float("nan"))
+            setattr(r, name, object_frames[name])
 
     s = _lane_scratch(K, groups, n, device, stages=integrator == "rk4")
 
     # at one lane per thread the link-frame ABA (kernels/simd_link.py) where nothing needs the
     # world pose during the step; the world-frame one otherwise (the same at 8 lanes)
-    link = uses_link_frame(model, batch.spring_mode, ground=ground, fall_body=fall_body,
-                           gait=batch.gait)
+    link = not objects and uses_link_frame(model, batch.spring_mode, ground=ground,
+                                           fall_body=fall_body, gait=batch.gait)
     step = K.time_step(link, integrator)
     sim.launch(step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
@@ -207,7 +226,8 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
             sim.launch(K.frames.frame_outputs, groups,
                        [m, p, r.q[:, f], r.qd[:, f_qd], r.rest[:, f_rest], s, energy[:, f],
                         hand[:, f]], device)
-    return {"q": frames_back("q", r.q), "qd": frames_back("qd", r.qd),
+    objects_back = {name: sim.to_numpy(array)[:N] for name, array in object_frames.items()}
+    return {**objects_back, "q": frames_back("q", r.q), "qd": frames_back("qd", r.qd),
             "hand": frames_back("hand", hand), "energy": frames_back("energy", energy),
             "contact_force": frames_back("contact_force", r.contact_force),
             "status": back(x.status),
@@ -228,13 +248,13 @@ def uses_link_frame(model, spring_mode: str, *, ground=None, fall_body=None, gai
     return bool(in_pass.all())
 
 
-def _set_floating_origin(p, model, L) -> None:
-    """The floating origin of the scalar kernel (kernels/step.py recentre, batch.py): the
-    lane path runs no free cylinder or boxes, so a planar base's forward slide always floats."""
-    wp = sim.warp()
+def _set_floating_origin(p, model, L, objects: bool = False) -> None:
+    """The floating origin (kernels/simd_step.py recentre, batch.py): a planar base's forward
+    slide floats, but not with world-fixed objects (the free cylinder, solid boxes), which
+    would have to move with it."""
     from .batch import RECENTRE_SPAN, floating_origin_slide  # (batch imports this module)
 
-    slide = floating_origin_slide(model)
+    slide = -1 if objects else floating_origin_slide(model)
     p.recentre_dof = slide
     p.recentre_span = L.real(RECENTRE_SPAN)
     axis = model.joint_axis[slide] if slide >= 0 else (0.0, 0.0, 0.0)
