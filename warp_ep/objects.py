@@ -24,7 +24,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .batch import Ground
+from .ground import Ground
 from .boxes import model_capsules
 from .errors import InputError
 from .models import Model
