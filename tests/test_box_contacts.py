@@ -12,6 +12,7 @@ from warp_ep.batch import Batch, simulate
 from warp_ep.boxes import BoxContactLaw, SolidBox
 from warp_ep.errors import InputError
 from warp_ep.models import PRISMATIC, ModelBuilder, get_model
+from warp_ep.scene import Scene
 
 G = 9.81
 K64 = sim.kernels("float64")
@@ -182,8 +183,8 @@ def free_run(model, q0, qd0=None, duration=2.0, boxes=(BOX,), **kw):
     q0 = np.atleast_2d(q0)
     batch = Batch.build(model, q0, q_initial=q0, qd_initial=qd0, stiffness=0.0, damping=0.0,
                         rest_mode="kinematic")
-    return simulate(batch, duration=duration, record_every=10, precision="float64",
-                    boxes=list(boxes), **kw)
+    return simulate(batch, Scene(boxes=list(boxes)), duration=duration, record_every=10,
+                    precision="float64", **kw)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
@@ -288,7 +289,7 @@ def test_humanoid_hand_lowered_into_a_table_stops_on_its_top():
     free = simulate(batch, **run)
     assert free.ep_start_step[0, 2] > 0  # the last EP was set
     assert table.signed_distance(free.hand[0, -1]) < -0.019  # 2 cm inside
-    solid = simulate(batch, boxes=[table], **run)
+    solid = simulate(batch, Scene(boxes=[table]), **run)
     assert solid.ep_start_step[0, 2] > 0 and solid.status[0] == 1  # settled
     assert table.signed_distance(solid.hand[0]).min() > 0.0
     depth = capsule_depths(model, solid.q[0, -1], table)
@@ -308,15 +309,16 @@ def test_an_instance_without_boxes_is_unchanged_by_a_neighbour_with_one():
     eps = plan.minimum_energy_posture(model, plan.targets_to_world(model, targets))
     desk = SolidBox(center=(0.55, 0.0, -0.25), half_extents=(0.15, 0.5, 0.1))
     batch = Batch.build(model, eps.q, stiffness=1e4, damping=470, ramp_steps=600)
-    both = simulate(batch, duration=1.0, boxes=[[desk], None])
+    both = simulate(batch, Scene(boxes=[[desk], None]), duration=1.0)
     alone = simulate(batch.select([1]), duration=1.0, kernel="scalar")  # as with a box
     assert np.nanmax(both.box_force[0]) > 1.0  # instance 0 did hit its box
     assert np.isnan(both.box_force[1]).all()
     for key in ("q", "qd", "hand", "energy"):
         np.testing.assert_array_equal(getattr(both, key)[1], getattr(alone, key)[0])
     # and two worker processes give the same as one
-    split = simulate(batch, duration=1.0, boxes=[None, [desk]], workers=2)
-    one = simulate(batch, duration=1.0, boxes=[None, [desk]])
+    second_only = Scene(boxes=[None, [desk]])
+    split = simulate(batch, second_only, duration=1.0, workers=2)
+    one = simulate(batch, second_only, duration=1.0)
     np.testing.assert_array_equal(split.q, one.q)
     np.testing.assert_array_equal(split.box_force, one.box_force)
 
@@ -334,17 +336,18 @@ def test_bad_boxes_are_input_errors_naming_field_and_value():
     model = get_model("arm3")
     batch = Batch.build(model, model.q_initial[None], stiffness=1e4, damping=470)
     with pytest.raises(InputError, match="one entry per instance"):
-        simulate(batch, duration=0.01, boxes=[None, None])
+        simulate(batch, Scene(boxes=[None, None]), duration=0.01)
     # a box through the upper arm at the start posture
     with pytest.raises(InputError, match="overlaps body 'shoulder'"):
-        simulate(batch, duration=0.01, boxes=[SolidBox((0.0, 0.0, -0.15), (0.1, 0.1, 0.05))])
+        simulate(batch, Scene(boxes=[SolidBox((0.0, 0.0, -0.15), (0.1, 0.1, 0.05))]),
+                 duration=0.01)
     # per instance: the second instance's second box is the one that overlaps
     pair = Batch.build(model, np.repeat(model.q_initial[None], 2, axis=0), stiffness=1e4,
                        damping=470)
     clear = SolidBox((1.0, 0.0, 0.0), (0.1, 0.1, 0.1))
     through_hand = SolidBox((0.3, 0.0, -0.69), (0.02, 0.02, 0.02))
     with pytest.raises(InputError, match=r"boxes\[1\]\[1\].*'wrist'.*instance 1"):
-        simulate(pair, duration=0.01, boxes=[[clear], [clear, through_hand]])
+        simulate(pair, Scene(boxes=[[clear], [clear, through_hand]]), duration=0.01)
 
 
 def test_reach_command_with_a_solid_obstacle(tmp_path):
@@ -413,7 +416,7 @@ def test_fingers_flexed_fast_into_a_box_stop_on_it(dt):
     free = simulate(batch, **run)
     swept = max(capsule_depths(model, q, box)["middle_dip"] for q in free.q[0])
     assert swept > 0.02  # the fingertips pass through where the box is
-    solid = simulate(batch, boxes=[box], **run)
+    solid = simulate(batch, Scene(boxes=[box]), **run)
     assert solid.status[0] == 1  # settled
     deepest = max(max(capsule_depths(model, q, box).values()) for q in solid.q[0, 1:])
     assert deepest < 0.01, deepest  # at the strike
@@ -430,7 +433,7 @@ def test_the_simd_path_refuses_boxes_and_auto_falls_back_to_scalar():
     batch = Batch.build(model, np.tile(model.q_initial, (2, 1)), ramp_steps=100)
     far = SolidBox(center=(5.0, 0.0, 0.0), half_extents=(0.1, 0.1, 0.1))
     with pytest.raises(InputError, match="solid boxes"):
-        simulate(batch, duration=0.05, boxes=[far], kernel="simd")
-    auto = simulate(batch, duration=0.05, boxes=[far])
+        simulate(batch, Scene(boxes=[far]), duration=0.05, kernel="simd")
+    auto = simulate(batch, Scene(boxes=[far]), duration=0.05)
     scalar = simulate(batch, duration=0.05, kernel="scalar")
     np.testing.assert_array_equal(auto.q, scalar.q)  # a far box: the scalar path, untouched

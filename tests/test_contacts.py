@@ -4,8 +4,9 @@ and the friction cone."""
 import numpy as np
 import pytest
 
-from warp_ep.batch import Batch, Ground, simulate
+from warp_ep.batch import Batch, simulate
 from warp_ep.models import PRISMATIC, ModelBuilder
+from warp_ep.scene import Ground, Scene
 
 G = 9.81
 
@@ -44,8 +45,8 @@ def free_batch(model, q0):
 def test_dropped_sphere_comes_to_rest_with_small_penetration():
     model = dropped_sphere()
     ground = Ground(stiffness=2e6, damping=3.0)
-    traj = simulate(free_batch(model, [0.3]), duration=3.0, ground=ground, record_every=10,
-                    precision="float64")
+    traj = simulate(free_batch(model, [0.3]), Scene(ground=ground), duration=3.0,
+                    record_every=10, precision="float64")
     height = traj.q[0, :, 0]
     penetration = 0.05 - height[-1]
     expected = (1.0 * G / 2e6) ** (2 / 3)  # Hertz: k delta^1.5 = m g
@@ -67,8 +68,8 @@ def test_box_sticks_below_atan_mu_and_slides_above(mu):
         # rest the box on the slope: its bottom face on the plane, rotated with it
         lift = 0.05 + 0.005 - 1e-4
         q0 = [-lift * np.sin(a), lift * np.cos(a), a]
-        traj = simulate(free_batch(model, q0), duration=2.0, ground=ground, record_every=20,
-                        precision="float64")
+        traj = simulate(free_batch(model, q0), Scene(ground=ground), duration=2.0,
+                        record_every=20, precision="float64")
         along = traj.q[0, :, 0] * np.cos(a) + traj.q[0, :, 1] * np.sin(a)
         settled = np.searchsorted(traj.t, 0.5)  # after the landing transient
         travel[angle] = along[settled] - along[-1]  # distance slid down the slope
@@ -82,8 +83,8 @@ def test_box_sticks_below_atan_mu_and_slides_above(mu):
 
 def test_long_resting_contact_stays_finite():
     model = planar_box()
-    traj = simulate(free_batch(model, [0.0, 0.0549, 0.0]), duration=100.0, ground=Ground(),
-                    record_every=1000)
+    traj = simulate(free_batch(model, [0.0, 0.0549, 0.0]), Scene(ground=Ground()),
+                    duration=100.0, record_every=1000)
     assert traj.status[0] != 2
     assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.contact_force))
     assert abs(traj.q[0, -1, 0]) < 1e-3  # did not wander
@@ -98,7 +99,7 @@ def test_friction_never_leaves_the_cone():
     q0 = np.array([[0.0, 0.0549, 0.0]])
     batch = Batch.build(model, q0, q_initial=q0, qd_initial=[[2.0, 0.0, 0.0]], stiffness=0.0,
                         damping=0.0, rest_mode="kinematic")
-    traj = simulate(batch, duration=0.3, ground=Ground(friction=mu), record_every=10,
+    traj = simulate(batch, Scene(ground=Ground(friction=mu)), duration=0.3, record_every=10,
                     precision="float64")
     v = traj.qd[0, :, 0]
     t = traj.t
@@ -112,14 +113,14 @@ def test_light_fingertip_sphere_rests_on_the_ground_at_1ms():
     ground's constants scaled to its mass (Ground.reference_mass, the default) it lands and
     rests at dt = 1 ms; with the foot-sized constants unscaled it is launched."""
     model = dropped_sphere(radius=0.008, mass=0.004)
-    scaled = simulate(free_batch(model, [0.05]), duration=1.0, dt=1e-3, ground=Ground(),
-                      precision="float64")
+    scaled = simulate(free_batch(model, [0.05]), Scene(ground=Ground()), duration=1.0,
+                      dt=1e-3, precision="float64")
     assert scaled.status[0] == 1  # settled
     penetration = 0.008 - scaled.q[0, -1, 0]
     assert 0 < penetration < 1e-3, penetration
     np.testing.assert_allclose(scaled.contact_force[0, -1, 0], 0.004 * G, rtol=1e-3)
-    unscaled = simulate(free_batch(model, [0.05]), duration=1.0, dt=1e-3,
-                        ground=Ground(reference_mass=0.0), precision="float64")
+    unscaled = simulate(free_batch(model, [0.05]), Scene(ground=Ground(reference_mass=0.0)),
+                        duration=1.0, dt=1e-3, precision="float64")
     assert np.nanmax(unscaled.q[0, :, 0]) > 1.0  # thrown far above its drop height
 
 

@@ -86,16 +86,17 @@ def test_cuda_layouts_are_bit_identical(kernel):
     """CUDA uses the body-major layout by default; instance-major must give the same numbers
     (the same kernels, only the strides differ), on both kernels."""
     from warp_ep import simulator as sim
-    from warp_ep.batch import Ground, simulate
+    from warp_ep.batch import simulate
     from warp_ep.bench import bench_batch
     from warp_ep.models import get_model
+    from warp_ep.scene import Ground, Scene
 
     batch = bench_batch(get_model("humanoid-walk"), 512, seed=1)
     runs = {}
     for layout in sim.LAYOUTS:
         with sim.forced_layout(layout):
-            runs[layout] = simulate(batch, duration=0.3, record_every=30, device="cuda",
-                                    ground=Ground(), kernel=kernel)
+            runs[layout] = simulate(batch, Scene(ground=Ground()), duration=0.3,
+                                    record_every=30, device="cuda", kernel=kernel)
     a, b = runs["instance-major"], runs["body-major"]
     assert np.isfinite(a.q).all(axis=(1, 2)).mean() > 0.9 and np.nanmax(a.contact_force) > 0
     for name in ("q", "qd", "energy", "contact_force", "status"):
@@ -136,6 +137,7 @@ def test_cuda_box_contacts_match_cpu():
     from warp_ep.batch import Batch, simulate
     from warp_ep.boxes import SolidBox
     from warp_ep.models import get_model
+    from warp_ep.scene import Scene
 
     model = get_model("arm3")
     rng = np.random.default_rng(2)
@@ -145,7 +147,7 @@ def test_cuda_box_contacts_match_cpu():
     batch = Batch.build(model, eps.q, ramp_steps=600)
     desk = SolidBox((0.55, 0.0, -0.25), (0.15, 0.5, 0.1))
     boxes = [None if i % 3 == 0 else [desk] for i in range(n)]
-    run = dict(duration=1.0, dt=5e-4, record_every=100, boxes=boxes)
+    run = dict(scene=Scene(boxes=boxes), duration=1.0, dt=5e-4, record_every=100)
     cpu = simulate(batch, device="cpu", **run)
     gpu = simulate(batch, device="cuda", **run)
     assert not (gpu.status == 2).any()
@@ -161,14 +163,13 @@ def test_cuda_box_contacts_match_cpu():
 def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     """The lane kernel on CUDA (one lane per thread, group axis innermost) against the same
     kernel on the CPU (8 lanes per thread) and the scalar CUDA kernel, 1 s of the bench start."""
-    from warp_ep.batch import DIVERGED, Ground, simulate
-    from warp_ep.bench import bench_batch
+    from warp_ep.batch import DIVERGED, simulate
+    from warp_ep.bench import bench_batch, bench_scene
     from warp_ep.models import get_model
 
     model = get_model(model_name)
-    ground = Ground() if model.meta.get("base") == "planar" else None
     batch = bench_batch(model, 512, seed=2)
-    run = dict(duration=1.0, record_every=100, ground=ground)
+    run = dict(scene=bench_scene(model), duration=1.0, record_every=100)
     cpu = simulate(batch, device="cpu", kernel="simd", **run)
     gpu = simulate(batch, device="cuda", kernel="simd", **run)
     scalar = simulate(batch, device="cuda", kernel="scalar", **run)

@@ -8,6 +8,7 @@ from warp_ep.batch import Batch, simulate
 from warp_ep.errors import InputError
 from warp_ep.models import PRISMATIC, ModelBuilder
 from warp_ep.objects import Cylinder, default_table
+from warp_ep.scene import Scene
 
 G = 9.81
 
@@ -21,12 +22,12 @@ def idle_model():
     return b.build(end_effector=("z", (0, 0, 0)), check_springs=False)
 
 
-def run(cylinder, n=1, **kw):
+def run(cylinder, n=1, table=None, **kw):
     model = idle_model()
     batch = Batch.build(model, np.zeros((n, 1)), stiffness=0.0, damping=0.0,
                         rest_mode="kinematic")
     kw.setdefault("precision", "float64")
-    return simulate(batch, cylinder=cylinder, **kw)
+    return simulate(batch, Scene(cylinder=cylinder, table=table), **kw)
 
 
 def rotation(quat):

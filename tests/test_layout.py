@@ -10,6 +10,7 @@ from warp_ep.batch import Ground, forward_dynamics, simulate
 from warp_ep.bench import bench_batch
 from warp_ep.errors import InputError
 from warp_ep.models import get_model
+from warp_ep.scene import Scene
 
 
 def test_default_layouts_per_device():
@@ -54,8 +55,8 @@ def test_body_major_simulation_is_bit_identical(model_name, integrator, ground):
     batch = bench_batch(model, 6, seed=3)
 
     def run():
-        return simulate(batch, duration=0.2, record_every=20, integrator=integrator,
-                        ground=Ground() if ground else None)
+        return simulate(batch, Scene(ground=Ground() if ground else None), duration=0.2,
+                        record_every=20, integrator=integrator)
 
     plain, strided = run_both(run)
     assert np.isfinite(plain.q).all() and np.abs(plain.q[:, -1] - plain.q[:, 0]).max() > 1e-3

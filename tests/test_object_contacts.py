@@ -10,6 +10,7 @@ from warp_ep import simulator as sim
 from warp_ep.batch import Batch, simulate
 from warp_ep.models import PRISMATIC, ModelBuilder
 from warp_ep.objects import Cylinder, HandContact
+from warp_ep.scene import Scene
 
 G = 9.81
 
@@ -138,8 +139,8 @@ def squeeze(ratio, friction=0.8, stiffness=2e3, duration=1.0, height=CYL["height
     batch = Batch.build(model, [[q_ep, q_ep]], q_initial=[[q0, q0]], stiffness=stiffness,
                         damping=20.0, ramp_steps=1, spring_mode="joint", rest_mode="kinematic")
     cylinder = Cylinder(**{**CYL, "height": height}, position=(0, 0, 0))
-    traj = simulate(batch, duration=duration, dt=1e-3, record_every=10, precision="float64",
-                    cylinder=cylinder, hand_contact=contact, integrator=integrator)
+    traj = simulate(batch, Scene(cylinder=cylinder, hand_contact=contact), duration=duration,
+                    dt=1e-3, record_every=10, precision="float64", integrator=integrator)
     return traj, total
 
 
@@ -183,9 +184,9 @@ def test_hand_and_cylinder_forces_are_equal_and_opposite():
     model = b.build(end_effector=("pad", (0, 0, 0)), check_springs=False)
     batch = Batch.build(model, [[0.0]], q_initial=[[0.0]], qd_initial=[[0.5]], stiffness=0.0,
                         damping=0.0, rest_mode="kinematic", spring_mode="joint")
-    traj = simulate(batch, duration=0.3, dt=1e-3, record_every=1, precision="float64",
-                    cylinder=Cylinder(**CYL, position=(0, 0, 0)),
-                    hand_contact=HandContact(friction=0.8))
+    scene = Scene(cylinder=Cylinder(**CYL, position=(0, 0, 0)),
+                  hand_contact=HandContact(friction=0.8))
+    traj = simulate(batch, scene, duration=0.3, dt=1e-3, record_every=1, precision="float64")
     momentum = PAD_MASS * traj.qd[0, :, 0] + CYL["mass"] * traj.object_velocity[0, :, 0]
     np.testing.assert_allclose(momentum, PAD_MASS * 0.5, rtol=1e-10)
     touched = traj.object_force[0, :, 0] > 0

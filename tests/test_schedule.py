@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from warp_ep.batch import Batch, Ground, simulate
+from warp_ep.batch import Batch, simulate
 from warp_ep.models import PRISMATIC, ModelBuilder, get_model
+from warp_ep.scene import Ground, Scene
 
 
 def test_cyclic_time_switched_schedule_alternates():
@@ -40,9 +41,10 @@ def test_push_fires_on_touchdown_and_lasts_push_steps():
     batch.push_spring = np.array([[0]])
     batch.push_amount = np.array([0.1])
     batch.push_steps = np.array([1000])
-    pushed = simulate(batch, duration=3.0, ground=Ground(), record_every=1, precision="float64")
+    on_ground = Scene(ground=Ground())
+    pushed = simulate(batch, on_ground, duration=3.0, record_every=1, precision="float64")
     batch.push_amount = np.array([0.0])
-    plain = simulate(batch, duration=3.0, ground=Ground(), record_every=1, precision="float64")
+    plain = simulate(batch, on_ground, duration=3.0, record_every=1, precision="float64")
     f_push, f_plain = pushed.contact_force[0, :, 0], plain.contact_force[0, :, 0]
     touch = int(np.argmax(f_plain > 0))
     assert touch > 0 and np.array_equal(f_push[:touch], f_plain[:touch])

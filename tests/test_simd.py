@@ -9,6 +9,7 @@ from warp_ep.batch import DIVERGED, Batch, Ground, forward_dynamics, rest_length
 from warp_ep.bench import bench_batch
 from warp_ep.errors import InputError
 from warp_ep.models import get_model
+from warp_ep.scene import FallTest, Scene
 from warp_ep.simd import forward_dynamics_simd, from_lanes, to_lanes
 
 HUMANOID = get_model("humanoid")
@@ -167,8 +168,8 @@ def test_kernel_choice_and_errors():
     from warp_ep.boxes import SolidBox
 
     with pytest.raises(InputError, match="solid boxes"):
-        simulate(batch, duration=0.01, kernel="simd",
-                 boxes=[SolidBox((2.0, 0.0, 0.0), (0.1, 0.1, 0.1))])
+        simulate(batch, Scene(boxes=[SolidBox((2.0, 0.0, 0.0), (0.1, 0.1, 0.1))]),
+                 duration=0.01, kernel="simd")
     # "auto" falls back to the scalar kernel where the SIMD path does not apply
     auto = simulate(batch, duration=0.01, integrator="rk4", record_every=5)
     scalar = simulate(batch, duration=0.01, integrator="rk4", record_every=5, kernel="scalar")
@@ -223,8 +224,8 @@ def test_walker_standing_on_the_ground_matches_the_scalar_path():
     q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
     q0[:, 2:] += np.random.default_rng(1).normal(scale=0.01, size=(N, WALKER.n_dof - 2))
     batch = Batch.build(WALKER, q0, q_initial=q0, ramp_steps=100)
-    run = dict(duration=0.5, record_every=25, ground=Ground(), fall_body="pelvis",
-               fall_height=0.3)
+    run = dict(scene=Scene(ground=Ground(), fall=FallTest("pelvis", 0.3)), duration=0.5,
+               record_every=25)
     ref = simulate(batch, precision="float64", kernel="scalar", **run)
     fast = simulate(batch, kernel="simd", **run)
     scalar32 = simulate(batch, kernel="scalar", **run)
@@ -246,7 +247,7 @@ def test_falls_are_flagged_per_lane():
     q0[:5, 1] = 0.5  # base slide z
     batch = Batch.build(WALKER, q0, q_initial=q0)
     hip = WALKER.meta["hip_height_m"]
-    run = dict(duration=0.1, record_every=5, fall_body="pelvis", fall_height=hip - 0.01)
+    run = dict(scene=Scene(fall=FallTest("pelvis", hip - 0.01)), duration=0.1, record_every=5)
     ref = simulate(batch, kernel="scalar", **run)
     fast = simulate(batch, kernel="simd", **run)
     assert (fast.status[5:] == 3).all() and (fast.status[:5] == 0).all()
@@ -302,11 +303,11 @@ def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, mo
     from warp_ep.simulator import forced_layout
 
     batch = bench_batch(get_model("humanoid-walk"), 11, seed=5)
-    ground = Ground()
-    ref = simulate(batch, duration=0.4, record_every=40, kernel="simd", ground=ground)
+    on_ground = Scene(ground=Ground())
+    ref = simulate(batch, on_ground, duration=0.4, record_every=40, kernel="simd")
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", width)
     with forced_layout(layout):
-        other = simulate(batch, duration=0.4, record_every=40, kernel="simd", ground=ground)
+        other = simulate(batch, on_ground, duration=0.4, record_every=40, kernel="simd")
     assert np.abs(ref.q[:, -1] - ref.q[:, 0]).max() > 0.1
     assert np.isfinite(ref.contact_force).any() and (np.nan_to_num(ref.contact_force) > 0).any()
     for field in ("q", "qd", "hand", "energy", "contact_force", "status", "ep_start_step"):
@@ -335,8 +336,8 @@ def test_lane_kernels_never_read_scratch_they_did_not_write(width, layout, monke
             runs, accelerations = [], []
             for fill in (0.0, float("nan")):
                 monkeypatch.setattr(simd_module, "SCRATCH_FILL", fill)
-                runs.append(simulate(batch, duration=0.25, record_every=25, kernel="simd",
-                                     ground=ground))
+                runs.append(simulate(batch, Scene(ground=ground), duration=0.25,
+                                     record_every=25, kernel="simd"))
                 accelerations.append(forward_dynamics_simd(model, q, qd, rest, K, B,
                                                            spring_mode=spring_mode,
                                                            width=width))
@@ -399,12 +400,13 @@ def test_the_contact_models_time_step_is_the_world_frame_kernel(monkeypatch):
     from warp_ep.simulator import forced_layout
 
     batch = bench_batch(get_model("humanoid-walk"), 5, seed=5)
-    ref = simulate(batch, duration=0.3, record_every=30, kernel="simd", ground=Ground())
+    on_ground = Scene(ground=Ground())
+    ref = simulate(batch, on_ground, duration=0.3, record_every=30, kernel="simd")
     K = get_simd_kernels(1)
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
     monkeypatch.setattr(K, "step", None)  # the link-frame kernel: must not be reached
     with forced_layout("body-major"):
-        other = simulate(batch, duration=0.3, record_every=30, kernel="simd", ground=Ground())
+        other = simulate(batch, on_ground, duration=0.3, record_every=30, kernel="simd")
     assert np.isfinite(ref.contact_force).any()
     for field in ("q", "qd", "contact_force", "status", "ep_start_step"):
         assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field

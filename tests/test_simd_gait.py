@@ -15,6 +15,7 @@ import numpy as np
 from warp_ep import plan
 from warp_ep.batch import FALLEN, RUNNING, Batch, Ground, simulate
 from warp_ep.models import get_model
+from warp_ep.scene import FallTest, Scene
 from warp_ep.scores.gait import heel_strikes
 from warp_ep.simd import choose_kernel, simulate_simd
 from warp_ep.walk import WALK_PARAMS, foot_contacts, run_walk, walk_batch
@@ -66,7 +67,8 @@ def standing_pushers(N=11, push=None):
     return replace(batch, gait=None)
 
 
-STAND = dict(dt=5e-4, record_every=20, ground=Ground(), fall_body="pelvis", fall_height=0.55)
+STAND = dict(scene=Scene(ground=Ground(), fall=FallTest("pelvis", 0.55)), dt=5e-4,
+             record_every=20)
 
 
 def test_push_offs_fire_and_fall_like_the_scalar_path():

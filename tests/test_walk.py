@@ -86,7 +86,8 @@ def test_quiet_standing_needs_stiffer_springs_than_the_defaults():
     """The body on its feet is a multi-joint inverted pendulum: leaning 3 deg forward (centre of
     mass over the middle of the foot), the humanoid stands 5 s with springs twice the defaults
     and falls with the defaults (a finding to build the gait on, see docs/walking.md)."""
-    from warp_ep.batch import Batch, Ground, simulate
+    from warp_ep.batch import Batch, simulate
+    from warp_ep.scene import FallTest, Ground, Scene
     from warp_ep.walk import standing_height
 
     lean = 3 * np.pi / 180
@@ -98,8 +99,8 @@ def test_quiet_standing_needs_stiffer_springs_than_the_defaults():
     for scale in (1.0, 2.0):
         batch = Batch.build(MODEL, q0, q_initial=q0, stiffness=MODEL.spring_stiffness * scale,
                             damping=MODEL.spring_damping * scale, rest_mode="kinematic")
-        traj = simulate(batch, duration=5.0, dt=5e-4, record_every=200, ground=Ground(),
-                        fall_body="pelvis", fall_height=0.55)
+        traj = simulate(batch, Scene(ground=Ground(), fall=FallTest("pelvis", 0.55)),
+                        duration=5.0, dt=5e-4, record_every=200)
         status[scale] = int(traj.status[0])
     assert status[1.0] == 3  # fallen
     assert status[2.0] in (0, 1)  # still standing after 5 s

@@ -2,8 +2,9 @@
 
 A :class:`Batch` holds, for N instances of one model, the initial posture, the spring
 parameters K and B, and an EP schedule (postures ``ep_q`` with ramp durations T). The
-:func:`simulate` call turns EP postures into rest lengths, integrates every instance in Warp
-kernels (many steps per launch), and returns a :class:`Trajectory`.
+:func:`simulate` call runs the batch in a :class:`~warp_ep.scene.Scene` (ground, fall test,
+objects): it turns EP postures into rest lengths, integrates every instance in Warp kernels
+(many steps per launch), and returns a :class:`Trajectory`.
 
 On the CPU, Warp runs one launch on one thread, so ``workers > 1`` splits the batch into
 contiguous chunks run by that many processes; results are identical to one process because
@@ -21,8 +22,9 @@ import numpy as np
 from . import simulator as sim
 from .errors import InputError
 from .gait_rule import GaitRule, gait_struct
-from .ground import Ground
+from .ground import Ground  # (also warp_ep.batch.Ground, as before it moved)
 from .models import Model
+from .scene import Scene
 from .simd import choose_kernel, simulate_simd
 from .trajectory import Trajectory, not_recorded
 
@@ -218,23 +220,18 @@ def rest_lengths(model: Model, q: np.ndarray, stiffness: np.ndarray, *, mode: st
 
 
 # ---- simulation --------------------------------------------------------------------------------
-def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrator: str = "euler",
-             record_every: int = 10, device: str = "cpu", precision: str = "float32",
-             workers: int = 1, max_speed: float = 1e3, settle_speed: float = 1e-2,
-             progress: bool = False, launch_steps: int | None = None,
-             ground: Ground | None = None, fall_body: str | None = None,
-             fall_height: float = 0.0, cylinder=None, table: Ground | None = None,
-             hand_contact=None, boxes=None, box_contact=None,
-             kernel: str = "auto", outputs=None) -> Trajectory:
-    """Integrate every instance of ``batch`` for ``duration`` seconds; see module docstring.
-    ``ground`` switches on contact of the model's contact spheres with a ground plane; an
-    instance whose body ``fall_body`` drops below ``fall_height`` (m) is flagged FALLEN.
-    ``cylinder`` (a :class:`warp_ep.objects.Cylinder`) adds a free cylinder per instance that
-    the model's capsules touch (law: ``hand_contact``, a :class:`warp_ep.objects.HandContact`)
-    and that stands on ``table`` (a plane like ``ground``; None: it falls freely).
-    ``boxes`` (:class:`warp_ep.boxes.SolidBox` objects, shared or per instance, see
-    :func:`warp_ep.boxes.instance_boxes`) are static obstacles that every capsule of the model
-    touches (law: ``box_contact``, a :class:`warp_ep.boxes.BoxContactLaw`).
+def simulate(batch: Batch, scene: Scene | None = None, *, duration: float = 1.0,
+             dt: float = 1e-3, integrator: str = "euler", record_every: int = 10,
+             device: str = "cpu", precision: str = "float32", workers: int = 1,
+             max_speed: float = 1e3, settle_speed: float = 1e-2, progress: bool = False,
+             launch_steps: int | None = None, kernel: str = "auto",
+             outputs=None) -> Trajectory:
+    """Integrate every instance of ``batch`` in ``scene`` for ``duration`` seconds (dt s per
+    step, a frame recorded every ``record_every`` steps); see module docstring.
+
+    ``scene``: a :class:`warp_ep.scene.Scene`, the ground the contact spheres touch, the fall
+    test (instances flagged FALLEN), the free cylinder and its table, and the solid boxes;
+    None: ``Scene()``, free space without a fall test.
 
     ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
     8 instances per thread in SIMD lanes: float32, euler, ground contact, hold times, cyclic
@@ -247,25 +244,29 @@ def simulate(batch: Batch, *, duration: float = 1.0, dt: float = 1e-3, integrato
     _check_run_options(duration, dt, integrator, record_every, device, precision, workers,
                        max_speed)
     outputs = check_outputs(outputs)
+    scene = check_scene(scene, batch)
     kernel = choose_kernel(kernel, batch, integrator=integrator, device=device,
-                           precision=precision, ground=ground, fall_body=fall_body,
-                           cylinder=cylinder, boxes=boxes)
+                           precision=precision, cylinder=scene.cylinder, boxes=scene.boxes)
     if workers > 1 and device == "cpu" and len(batch) > 1:
-        return _simulate_parallel(batch, workers, duration=duration, dt=dt,
+        return _simulate_parallel(batch, scene, workers, duration=duration, dt=dt,
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
-                                  settle_speed=settle_speed, ground=ground,
-                                  fall_body=fall_body, fall_height=fall_height,
-                                  cylinder=cylinder, table=table, hand_contact=hand_contact,
-                                  boxes=boxes, box_contact=box_contact, kernel=kernel,
-                                  outputs=outputs)
-    return _simulate_one(batch, duration=duration, dt=dt, integrator=integrator,
+                                  settle_speed=settle_speed, kernel=kernel, outputs=outputs)
+    return _simulate_one(batch, scene, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
-                         launch_steps=launch_steps, ground=ground, fall_body=fall_body,
-                         fall_height=fall_height, cylinder=cylinder, table=table,
-                         hand_contact=hand_contact, boxes=boxes, box_contact=box_contact,
-                         kernel=kernel, outputs=outputs)
+                         launch_steps=launch_steps, kernel=kernel, outputs=outputs)
+
+
+def check_scene(scene, batch: Batch) -> Scene:
+    """``scene`` validated for ``batch`` (None: the empty scene)."""
+    if scene is None:
+        return Scene()
+    if not isinstance(scene, Scene):
+        raise InputError("scene", type(scene).__name__,
+                         "must be a warp_ep.Scene (e.g. Scene(ground=Ground())) or None")
+    scene.validate(batch.model, len(batch))
+    return scene
 
 
 def check_outputs(outputs) -> frozenset:
@@ -317,10 +318,8 @@ def floating_origin_slide(model) -> int:
     return -1
 
 
-def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, device, precision,
-                  max_speed, settle_speed, progress, launch_steps, ground=None,
-                  fall_body=None, fall_height=0.0, cylinder=None, table=None,
-                  hand_contact=None, boxes=None, box_contact=None,
+def _simulate_one(batch: Batch, scene: Scene, *, duration, dt, integrator, record_every,
+                  device, precision, max_speed, settle_speed, progress, launch_steps,
                   kernel="scalar", outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
     from .boxes import BoxContactLaw, box_struct, check_start_clear, instance_boxes
     from .objects import object_structs
@@ -332,8 +331,9 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     steps = int(round(duration / dt))
     n_frames = steps // record_every + 1
     spring_mode = batch.spring_mode
-    box_law = box_contact or BoxContactLaw()
-    boxes = instance_boxes(boxes, N)
+    ground, cylinder = scene.ground, scene.cylinder
+    box_law = scene.box_contact or BoxContactLaw()
+    boxes = instance_boxes(scene.boxes, N)
     check_start_clear(model, batch.q_initial, boxes, box_law)
 
     # EP postures -> rest lengths; the initial rest lengths hold (or match) the start posture.
@@ -348,8 +348,7 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
         bar = _progress_bar(steps, progress, f"simulate {N} x {model.name} (simd)")
         traj = _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
                                 record_every=record_every, max_speed=max_speed,
-                                settle_speed=settle_speed, launch_steps=chunk,
-                                ground=ground, fall_body=fall_body, fall_height=fall_height,
+                                settle_speed=settle_speed, launch_steps=chunk, scene=scene,
                                 on_launch=None if bar is None else bar.update, device=device,
                                 outputs=outputs)
         if bar is not None:
@@ -369,7 +368,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     p.spring_mode = SPRING_MODES[spring_mode]
     p.dt = T.scalar(dt)
     p.max_speed = T.scalar(max_speed)
-    body, obj = object_structs(precision, model, N, device, cylinder, table, hand_contact)
+    body, obj = object_structs(precision, model, N, device, cylinder, scene.table,
+                               scene.hand_contact)
     solid_boxes, n_boxes = box_struct(precision, model, N, device, boxes, box_law)
     p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj,
                                    None if ground is None else ground.sphere_scale(model),
@@ -378,8 +378,8 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
     for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
         setattr(p, name, arr(gait[name], wp.int32))
     p.push_amount = arr(gait["push_amount"])
-    p.fall_body = -1 if fall_body is None else model.dof_index(fall_body)
-    p.fall_height = T.scalar(fall_height)
+    p.fall_body = -1 if scene.fall is None else model.dof_index(scene.fall.body)
+    p.fall_height = T.scalar(0.0 if scene.fall is None else scene.fall.height)
     p.gait = gait_struct(batch.gait, precision, device)
     # the floating origin moves the world under the body: not with world-fixed objects (the
     # free cylinder, solid boxes), which would have to move with it
@@ -459,14 +459,16 @@ def _simulate_one(batch: Batch, *, duration, dt, integrator, record_every, devic
 
 
 def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
-                     settle_speed, launch_steps, ground, fall_body, fall_height,
-                     on_launch=None, device="cpu",
+                     settle_speed, launch_steps, scene: Scene, on_launch=None, device="cpu",
                      outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
-    """_simulate_one's result computed by the lane fast path (warp_ep/simd.py)."""
+    """_simulate_one's result computed by the lane fast path (warp_ep/simd.py), which runs
+    the ground and the fall test of ``scene`` (choose_kernel leaves it no objects)."""
+    fall = scene.fall
     out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
-                        max_speed=max_speed, launch_steps=launch_steps, ground=ground,
-                        fall_body=fall_body, fall_height=fall_height, on_launch=on_launch,
-                        device=device, outputs=outputs)
+                        max_speed=max_speed, launch_steps=launch_steps, ground=scene.ground,
+                        fall_body=None if fall is None else fall.body,
+                        fall_height=0.0 if fall is None else fall.height,
+                        on_launch=on_launch, device=device, outputs=outputs)
     N, n_frames = len(batch), steps // record_every + 1
     model = batch.model
     status = out["status"].astype(np.int8)
@@ -502,26 +504,21 @@ def _progress_bar(total: int, enabled: bool, desc: str):
 
 
 def _simulate_chunk(args):
-    batch, kwargs = args
-    return _simulate_one(batch, device="cpu", progress=False, launch_steps=None, **kwargs)
+    batch, scene, kwargs = args
+    return _simulate_one(batch, scene, device="cpu", progress=False, launch_steps=None,
+                         **kwargs)
 
 
-def _simulate_parallel(batch: Batch, workers: int, **kwargs) -> Trajectory:
-    """Split the batch over ``workers`` processes (CPU), then join the results in order."""
-    from .boxes import instance_boxes
-
+def _simulate_parallel(batch: Batch, scene: Scene, workers: int, **kwargs) -> Trajectory:
+    """Split the batch over ``workers`` processes (CPU), then join the results in order. Each
+    process gets its instances and their part of the scene (pickled)."""
     N = len(batch)
     workers = min(workers, N)
     bounds = np.linspace(0, N, workers + 1).astype(int)
     parts = []
     for k in range(workers):
         part = slice(bounds[k], bounds[k + 1])
-        args = dict(kwargs)
-        if args.get("cylinder") is not None:  # per-instance cylinders go with their instances
-            args["cylinder"] = args["cylinder"].select(part, N)
-        if args.get("boxes") is not None:  # and so do per-instance boxes
-            args["boxes"] = instance_boxes(args["boxes"], N)[part]
-        parts.append((batch.select(part), args))
+        parts.append((batch.select(part), scene.select(part, N), kwargs))
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         results = list(pool.map(_simulate_chunk, parts))

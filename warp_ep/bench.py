@@ -36,6 +36,7 @@ import numpy as np
 from . import simulator as sim
 from .batch import Batch, simulate
 from .models import get_model
+from .scene import Ground, Scene
 from .simd import choose_kernel
 
 
@@ -46,11 +47,10 @@ def bench_batch(model, batch: int, seed: int = 0) -> Batch:
     return Batch.build(model, ep, ramp_steps=200)
 
 
-def bench_ground(model):
-    """Floating-base models run with ground contact (their contact spheres on the floor)."""
-    from .batch import Ground
-
-    return Ground() if model.meta.get("base") == "planar" else None
+def bench_scene(model) -> Scene:
+    """Floating-base models run with ground contact (their contact spheres on the floor);
+    the others in free space."""
+    return Scene(ground=Ground()) if model.meta.get("base") == "planar" else Scene()
 
 
 def _timed_run(args) -> tuple[float, float]:
@@ -60,8 +60,8 @@ def _timed_run(args) -> tuple[float, float]:
     batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
     with _kernel_timer(device) as kernel_times:
         t0 = time.perf_counter()
-        simulate(batch, duration=steps * dt, dt=dt, record_every=steps, precision=precision,
-                 integrator=integrator, device=device, ground=bench_ground(model), kernel=kernel)
+        simulate(batch, bench_scene(model), duration=steps * dt, dt=dt, record_every=steps,
+                 precision=precision, integrator=integrator, device=device, kernel=kernel)
         seconds = time.perf_counter() - t0
     return seconds, sum(kernel_times)
 
@@ -97,7 +97,7 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
     (the result names the kernel that ran)."""
     model = get_model(model_name)
     kernel = choose_kernel(kernel, bench_batch(model, 1), integrator=integrator, device=device,
-                           precision=precision, ground=bench_ground(model))
+                           precision=precision)
     if workers > 1 and device == "cpu":
         bounds = np.linspace(0, batch, workers + 1).astype(int)
         jobs = [(model_name, (int(bounds[k]), int(bounds[k + 1])), steps, dt, precision,
@@ -119,7 +119,7 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
     elapsed = statistics.median(t[0] for t in times)
     kernel_elapsed = statistics.median(t[1] for t in times)
     result = {"model": model_name, "device": device, "batch": batch, "steps": steps,
-              "contacts": bench_ground(model) is not None,
+              "contacts": bench_scene(model).ground is not None,
               "workers": workers, "precision": precision, "integrator": integrator,
               "kernel": kernel, "dt": dt,
               "seconds": elapsed, "instance_steps_per_s": batch * steps / elapsed,

@@ -29,6 +29,7 @@ from .batch import Batch, Ground, simulate
 from .errors import InputError
 from .models import Model, get_model, kinematics
 from .objects import Cylinder, HandContact, default_table
+from .scene import Scene
 from .scores.grasp import score_grasp
 from .trajectory import Trajectory
 from .validate import parameter_table
@@ -279,9 +280,9 @@ def run_grasp(params: dict | None = None, *, model: Model | str = "hand-grasp",
         raise InputError("hand_contact.friction", contact.friction,
                          f"differs from the grasp parameter friction={friction}")
     duration = plan.duration if duration is None else duration
-    traj = simulate(batch, duration=duration, dt=dt, record_every=record_every, device=device,
-                    precision=precision, workers=workers, cylinder=plan.cylinder, table=table,
-                    hand_contact=contact, progress=progress)
+    scene = Scene(cylinder=plan.cylinder, table=table, hand_contact=contact)
+    traj = simulate(batch, scene, duration=duration, dt=dt, record_every=record_every,
+                    device=device, precision=precision, workers=workers, progress=progress)
     scores = score_grasp(traj, plan.phase_start, model=model, lift=plan.values["lift"],
                          height=plan.values["height"], table_height=table_height,
                          mass=plan.values["mass"])

@@ -19,6 +19,7 @@ from .batch import Batch, simulate
 from .boxes import SolidBox, instance_boxes
 from .errors import InputError
 from .models import Model, get_model
+from .scene import Scene
 from .scores import score_reach
 from .trajectory import Trajectory
 
@@ -88,10 +89,9 @@ def run_reach(model: Model | str = "arm3", targets=None, *, stiffness=None, damp
                         ramp_steps=ramp_steps, q_initial=q_start, n_eps=schedule.n_eps,
                         rest_mode=rest_mode, spring_mode=spring_mode, switch_tol=switch_tol,
                         labels={"target": world, "reachable": schedule.reachable})
-    traj = simulate(batch, duration=duration, dt=dt, integrator=integrator,
-                    record_every=record_every, device=device, precision=precision,
-                    workers=workers, progress=progress, boxes=solid,
-                    box_contact=box_contact)
+    traj = simulate(batch, Scene(boxes=solid, box_contact=box_contact), duration=duration,
+                    dt=dt, integrator=integrator, record_every=record_every, device=device,
+                    precision=precision, workers=workers, progress=progress)
     axes = list(model.planar_axes) if model.planar_axes else [0, 1, 2]
     scores = score_reach(traj.t, traj.hand[:, :, axes].astype(float), world[:, axes])
     scores["status"] = traj.status

@@ -92,6 +92,7 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
     from .boxes import SolidBox
     from .models import get_model
     from .plan import Box, plan_reach, targets_to_world
+    from .scene import Scene
     from .scores import reach_composite, score_reach
 
     N = len(params["K"])
@@ -142,10 +143,10 @@ def run_reach_task(params: dict, *, device: str = "cpu", seed: int = 0, via: boo
         if via:  # the desks the arm cannot pass through (a desk spans 1 m in y, as planned)
             solid = [[SolidBox.from_obstacle(box, float(params["desk_friction"][i]))]
                      if params["desk_contact"][i] != 0 else None for i, box, _ in obstacles]
-        traj = simulate(batch, duration=float(params["duration"][idx[0]]), dt=dt,
+        scene = Scene(boxes=solid if solid and any(solid) else None)
+        traj = simulate(batch, scene, duration=float(params["duration"][idx[0]]), dt=dt,
                         integrator=str(params["integrator"][idx[0]]),
                         record_every=max(1, int(round(5e-3 / dt))), device=device,
-                        boxes=solid if solid and any(solid) else None,
                         outputs=("hand", "q", "box_force"))  # what is scored and stored
         axes = list(model.planar_axes)
         scores = score_reach(traj.t, traj.hand[:, :, axes].astype(float), world[:, axes])

@@ -30,9 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batch import Batch, Ground, simulate
+from .batch import Batch, simulate
 from .gait_rule import build_gait_rule
 from .models import Model, get_model, kinematics
+from .scene import FallTest, Ground, Scene
 from .scores import score_gait
 from .scores.gait import heel_strikes
 from .trajectory import Trajectory
@@ -274,9 +275,10 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     model = get_model(model) if isinstance(model, str) else model
     batch = walk_batch(model, params or {}, dt=dt)
     hip_height = float(model.meta.get("hip_height_m", 0.53 * 1.75))
-    traj = simulate(batch, duration=duration, dt=dt, record_every=record_every, device=device,
-                    precision=precision, workers=workers, ground=ground or Ground(),
-                    fall_body="pelvis", fall_height=0.6 * hip_height, progress=progress,
+    # a walker whose pelvis drops to 60 % of its standing hip height has fallen
+    scene = Scene(ground=ground or Ground(), fall=FallTest("pelvis", 0.6 * hip_height))
+    traj = simulate(batch, scene, duration=duration, dt=dt, record_every=record_every,
+                    device=device, precision=precision, workers=workers, progress=progress,
                     kernel=kernel)
     angles = np.degrees(traj.q[:, :, [model.dof_index(f"r_{j}") for j in
                                        ("hip", "knee", "ankle")]])
@@ -291,6 +293,6 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     scores["time_walked"] = traj.t[last]
     scores["status"] = traj.status
     options = dict(duration=duration, dt=dt, record_every=record_every, device=device,
-                   precision=precision, workers=workers, ground=vars(ground or Ground()),
-                   fall_body="pelvis", fall_height=0.6 * hip_height, kernel=kernel)
+                   precision=precision, workers=workers, ground=vars(scene.ground),
+                   fall_body=scene.fall.body, fall_height=scene.fall.height, kernel=kernel)
     return WalkRun(model, batch, traj, scores, options)

@@ -19,7 +19,7 @@ from bench_block import timed  # same folder: the warm-up-then-median timing of 
 import warp_ep.simd as simd_module
 from warp_ep import simulator as sim
 from warp_ep.batch import simulate
-from warp_ep.bench import bench_batch, bench_ground
+from warp_ep.bench import bench_batch, bench_scene
 from warp_ep.models import get_model
 
 
@@ -76,7 +76,7 @@ def main():
     dt = 1e-3
     for name in models:
         model = get_model(name)
-        ground = bench_ground(model)
+        scene = bench_scene(model)
         for N in batches:
             batch = bench_batch(model, N, seed=0)
             cases = [] if args.no_scalar else [("scalar", "scalar", None, None)]
@@ -91,10 +91,10 @@ def main():
                 if width is not None:  # the CPU path reads DEFAULT_WIDTH, CUDA CUDA_WIDTH
                     simd_module.CUDA_WIDTH = simd_module.DEFAULT_WIDTH = width
 
-                def run(steps, kernel=kernel, batch=batch, ground=ground):
+                def run(steps, kernel=kernel, batch=batch, scene=scene):
                     steps = steps or args.steps
-                    simulate(batch, duration=steps * dt, dt=dt, record_every=steps,
-                             device=args.device, ground=ground, kernel=kernel)
+                    simulate(batch, scene, duration=steps * dt, dt=dt, record_every=steps,
+                             device=args.device, kernel=kernel)
 
                 seconds = timed(run, args.repeats)
                 print(json.dumps({"model": name, "device": args.device, "batch": N,

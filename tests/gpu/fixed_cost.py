@@ -22,7 +22,7 @@ from warp_ep import batch as batch_module
 from warp_ep import simd as simd_module
 from warp_ep import simulator as sim
 from warp_ep.batch import simulate
-from warp_ep.bench import bench_batch, bench_ground
+from warp_ep.bench import bench_batch, bench_scene
 from warp_ep.models import get_model
 
 totals = defaultdict(float)
@@ -88,8 +88,8 @@ def main():
     work = bench_batch(model, args.batch)
 
     def run(batch, steps):
-        return simulate(batch, duration=steps * 1e-3, dt=1e-3, record_every=steps,
-                        device=args.device, ground=bench_ground(model), kernel="simd")
+        return simulate(batch, bench_scene(model), duration=steps * 1e-3, dt=1e-3,
+                        record_every=steps, device=args.device, kernel="simd")
 
     run(bench_batch(model, 64), 10)  # compile / load
     start = time.perf_counter()

@@ -6,14 +6,15 @@ on the device machine, or from an older tree (.gpu/old) to see whether a change 
 """
 import numpy as np
 
-from warp_ep.batch import Ground, simulate
+from warp_ep.batch import simulate
 from warp_ep.bench import bench_batch
 from warp_ep.models import get_model
+from warp_ep.scene import Ground, Scene
 
 model = get_model("humanoid-walk")
 batch = bench_batch(model, 512, seed=2)
 for kernel in ("simd", "scalar"):
-    result = simulate(batch, device="cuda", kernel=kernel, duration=1.0, record_every=100,
-                      ground=Ground())
+    result = simulate(batch, Scene(ground=Ground()), device="cuda", kernel=kernel,
+                      duration=1.0, record_every=100)
     print("cuda", kernel, "status counts (running, settled, diverged, fallen)",
           np.bincount(result.status, minlength=4).tolist(), flush=True)

@@ -20,6 +20,7 @@ from warp_ep import plan
 from warp_ep import simulator as sim
 from warp_ep.boxes import SolidBox
 from warp_ep.models import get_model
+from warp_ep.scene import Scene
 
 SCENES = {  # targets (task plane) and the box they lie in
     "arm3": (lambda rng, n: np.c_[rng.uniform(0.42, 0.5, n), rng.uniform(-0.3, -0.2, n)],
@@ -48,7 +49,7 @@ def main(model_name: str, batch_size: int, steps: int, repeats: int = 3) -> list
     sim.launch = timed_launch
     rows = []
     for name, boxes in (("no boxes", None), ("box far away", [far]), ("pressing on box", [box])):
-        run = dict(record_every=steps, dt=5e-4, boxes=boxes)
+        run = dict(scene=Scene(boxes=boxes), record_every=steps, dt=5e-4)
         batch_module.simulate(batch, duration=0.005, **run)  # compile and warm up
         times.clear()
         for _ in range(repeats):

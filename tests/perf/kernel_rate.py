@@ -19,7 +19,7 @@ import time
 
 import warp_ep.batch as batch_module
 from warp_ep import simulator as sim
-from warp_ep.bench import bench_batch, bench_ground
+from warp_ep.bench import bench_batch, bench_scene
 from warp_ep.models import get_model
 
 
@@ -36,7 +36,7 @@ def main(model_name: str, batch_size: int, steps: int, repeats: int = 5,
             times.append(time.thread_time() - start)
 
     sim.launch = timed_launch
-    run = dict(record_every=steps, ground=bench_ground(model), kernel=kernel)
+    run = dict(scene=bench_scene(model), record_every=steps, kernel=kernel)
     batch_module.simulate(batch, duration=0.01, **run)  # compile and warm up
     times.clear()
     for _ in range(repeats):

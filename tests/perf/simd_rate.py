@@ -16,7 +16,7 @@ import time
 import warp_ep.batch as batch_module
 import warp_ep.simd as simd_module
 from warp_ep import simulator as sim
-from warp_ep.bench import bench_batch, bench_ground
+from warp_ep.bench import bench_batch, bench_scene
 from warp_ep.models import get_model
 
 
@@ -35,7 +35,7 @@ def rate(model_name: str, batch_size: int, steps: int, kernel: str, width: int,
     simd_module.DEFAULT_WIDTH = width
     sim.launch = timed_launch
     try:
-        run = dict(record_every=steps, ground=bench_ground(model), kernel=kernel)
+        run = dict(scene=bench_scene(model), record_every=steps, kernel=kernel)
         batch_module.simulate(batch, duration=0.01, **run)  # compile and warm up
         times.clear()
         for _ in range(repeats):
