@@ -1,19 +1,22 @@
 """Warp kernels and ``@wp.func`` helpers of warp_ep: device-agnostic, no I/O, no warp_ep imports.
 
-Installed as ``warp_ep.kernels`` (the source lives in the top-level ``kernels/`` folder). One
-source serves both precisions: every module is a factory taking the scalar type, and
-:func:`get_kernels` assembles and caches one namespace per precision.
+Installed as ``warp_ep.kernels`` (the source lives in the top-level ``kernels/`` folder).
 
-Pipeline stages, one module each: ``spatial`` (6-D algebra), ``kinematics``, ``springs``
-(Eq. 4-6), ``contacts`` (ground), ``free_body`` (the grasped cylinder, Newton-Euler),
-``object_contacts`` (hand-cylinder, cylinder-table), ``box_contacts`` (body capsules against
-static boxes), ``dynamics`` (ABA, Eq. 7), ``statics``
-(rest lengths, gravity), ``gait`` (state-dependent walking EPs), ``step`` (EP schedule and
-ramp, Eq. 8, integrators, recorder),
-``planning`` (Eq. 1-3). The CPU SIMD fast path (float32, W instances per thread) is built by
-:func:`get_simd_kernels` from ``lanes`` (lane algebra), ``simd`` (lane dynamics), ``simd_link``
-(the one-lane CUDA dynamics in link coordinates), ``simd_gait`` (lane balance rule) and
-``simd_step`` (lane time step).
+The engine (:func:`get_simd_kernels`): one Warp thread advances a group of W instances held in
+lanes (8 float32 lanes on the CPU, one lane per thread on CUDA, one float64 lane on either),
+every stage written once over the lane algebra and generated per (width, precision, frame,
+integrator, scene) by the factories: ``lanes`` (lane algebra), ``simd`` (kinematics, springs
+Eq. 4-6, world-frame ABA Eq. 7), ``simd_link`` (the one-lane ABA in link coordinates),
+``simd_contacts`` (ground), ``simd_objects`` (the free cylinder and static boxes, per lane),
+``simd_gait`` (the walking balance rule), ``simd_step`` (EP schedule and ramp Eq. 8,
+semi-implicit Euler and RK4, divergence, recorder), ``simd_frames`` (recorded frames' energy
+and hand).
+
+Posture-level kernels and the scalar laws the engine calls (:func:`get_kernels`, one namespace
+per precision): ``spatial`` (6-D algebra), ``structs`` (the model struct), ``kinematics`` and
+``springs`` (the pose and spring lengths of a posture), ``statics`` (rest lengths, gravity),
+``planning`` (Eq. 1-3), ``free_body`` (the cylinder's Newton-Euler step), ``object_contacts``
+and ``box_contacts`` (their contact laws). ``status`` holds the status words.
 """
 
 
@@ -23,11 +26,8 @@ from types import SimpleNamespace
 import warp as wp
 
 from .box_contacts import make_box_contacts
-from .contacts import make_contacts
-from .dynamics import make_dynamics
 from .free_body import make_free_body
 from .object_contacts import make_object_contacts
-from .gait import make_gait
 from .kinematics import make_kinematics
 from .lanes import make_lanes
 from .planning import make_planning
@@ -37,8 +37,7 @@ from .simd_step import make_simd_step
 from .spatial import make_spatial, make_types
 from .springs import JOINT, MUSCLE, make_springs
 from .statics import make_statics
-from .step import (DIVERGED, FALLEN, RK4, RUNNING, SEMI_IMPLICIT_EULER, SETTLED, STATUS_NAMES,
-                   make_step)
+from .status import DIVERGED, FALLEN, RUNNING, SETTLED, STATUS_NAMES
 from .structs import make_structs
 
 PRECISIONS = {"float32": wp.float32, "float64": wp.float64}
@@ -54,21 +53,14 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
     kin = make_kinematics(types, spatial, structs)
     springs = make_springs(types, spatial, structs, kin)
     free_body = make_free_body(types, spatial)
-    object_contacts = make_object_contacts(types, spatial, structs, kin, free_body)
-    box_contacts = make_box_contacts(types, spatial, structs, kin, object_contacts)
-    contacts = make_contacts(types, spatial, structs, kin, object_contacts, box_contacts)
-    dyn = make_dynamics(types, spatial, structs, kin, springs, contacts)
+    object_contacts = make_object_contacts(types, spatial, free_body)
+    box_contacts = make_box_contacts(types, spatial, object_contacts)
     statics = make_statics(types, spatial, structs, kin, springs)
-    gait = make_gait(types, spatial, structs, kin, contacts)
-    step = make_step(types, spatial, structs, kin, dyn, contacts, free_body, object_contacts,
-                     gait)
     planning = make_planning(types, spatial, structs, kin, statics)
     return SimpleNamespace(precision=precision, types=types, spatial=spatial, structs=structs,
-                           kinematics=kin, springs=springs, contacts=contacts, dynamics=dyn,
-                           free_body=free_body, object_contacts=object_contacts,
-                           box_contacts=box_contacts,
-                           statics=statics, gait=gait,
-                           step=step, planning=planning)
+                           kinematics=kin, springs=springs, free_body=free_body,
+                           object_contacts=object_contacts, box_contacts=box_contacts,
+                           statics=statics, planning=planning)
 
 
 SIMD_WIDTHS = (1, 2, 4, 8, 16)  # 8 on the CPU, 1 on a GPU (warp_ep/simd.py)
@@ -105,4 +97,4 @@ def get_simd_kernels(width: int = 8, precision: str = "float32",
 
 __all__ = ["get_kernels", "get_simd_kernels", "SIMD_WIDTHS", "PRECISIONS", "RUNNING", "SETTLED",
            "DIVERGED", "FALLEN",
-           "STATUS_NAMES", "SEMI_IMPLICIT_EULER", "RK4", "MUSCLE", "JOINT"]
+           "STATUS_NAMES", "MUSCLE", "JOINT"]

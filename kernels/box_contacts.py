@@ -39,7 +39,7 @@ the box is static) where the capsule touched down, ``f_t = -k_t (p - a)_t - b_t 
 onto the friction cone ``|f_t| <= mu f_n`` with the anchor sliding behind the point. Each
 capsule has its own ``k, c_d, k_t, b_t`` (set from target frequencies and the body's mass on the
 host, ``warp_ep.boxes.BoxContactLaw``), each box its own ``mu``. The force acts on the body at
-``p`` through ``s.f_ext`` at every force evaluation; the anchors move, and the per-box total
+``p`` at every force evaluation (kernels/simd_objects.py); the anchors move, and the per-box total
 normal force is recorded, at the step's first evaluation (``update != 0``).
 """
 
@@ -51,9 +51,8 @@ GOLDEN_ITERATIONS = 32
 BISECTION_ITERATIONS = 20
 
 
-def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
+def make_box_contacts(T: SimpleNamespace, sp, objc):
     scalar, vec3, vec6 = T.scalar, T.vec3, T.vec6
-    ModelArrays, Scratch = st.ModelArrays, st.Scratch
 
     @wp.struct
     class Capsule:
@@ -253,25 +252,7 @@ def make_box_contacts(T: SimpleNamespace, sp, st, kin, objc):
             c.anchored[i, 2 * k + 1, j] = 0
         return total, wrench
 
-    @wp.func
-    def apply_boxes(m: ModelArrays, i: int, c: BoxContact, update: int, s: Scratch):
-        """Add every capsule's box forces to s.f_ext (needs kinematics and body velocities);
-        at ``update``, record each box's total normal force. Called only when c.enabled."""
-        for j in range(c.n_boxes[i]):
-            total = scalar(0.0)
-            for k in range(c.capsules.shape[0]):
-                body = c.capsules[k].body
-                f_n, wrench = capsule_box(i, k, j, c, update,
-                                          kin.world_point(i, body, c.capsules[k].start, s),
-                                          kin.world_point(i, body, c.capsules[k].end, s),
-                                          s.vel[i, body])
-                s.f_ext[i, body] = s.f_ext[i, body] + wrench
-                total = total + f_n
-            if update != 0:
-                c.normal_force[i, j] = total
-
     return SimpleNamespace(BoxContact=BoxContact, Capsule=Capsule, Box=Box,
                            box_signed_distance=box_signed_distance,
                            point_box=point_box, segment_box_interval=segment_box_interval,
-                           may_touch=may_touch, end_force=end_force, capsule_box=capsule_box,
-                           apply_boxes=apply_boxes)
+                           may_touch=may_touch, end_force=end_force, capsule_box=capsule_box)

@@ -15,8 +15,9 @@ springs than the palm: see ``warp_ep.objects.HandContact``). A capsule meets the
 cylinder at the point of its segment nearest the cylinder's axis segment (Ericson's
 segment-segment closest points), tested as a sphere of the capsule's radius against the solid
 cylinder (side, cap or rim edge, exact). Both bodies receive equal and opposite forces at the
-cylinder's surface point: the hand body through ``s.f_ext`` (every force evaluation), the
-cylinder through its wrench accumulator (at the step's first evaluation, ``update != 0``).
+cylinder's surface point: the hand body through its external force (every force evaluation,
+kernels/simd_objects.py), the cylinder through its wrench accumulator (at the step's first
+evaluation, ``update != 0``).
 
 The cylinder meets the table plane ``n . x = offset`` at ``n_rim`` points on each of its two
 rims, so that it stands, tips and rolls on its edges.
@@ -28,9 +29,8 @@ from types import SimpleNamespace
 import warp as wp
 
 
-def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
+def make_object_contacts(T: SimpleNamespace, sp, fb):
     scalar, vec3, vec6 = T.scalar, T.vec3, T.vec6
-    ModelArrays, Scratch = st.ModelArrays, st.Scratch
     FreeBody = fb.FreeBody
 
     @wp.struct
@@ -195,30 +195,6 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
         return f_n, force, point
 
     @wp.func
-    def shape_force(m: ModelArrays, i: int, k: int, c: ObjectContact, update: int, s: Scratch):
-        """shape_force_at with the shape's pose and velocity from the scalar kernel's scratch."""
-        body = c.shape_body[k]
-        return shape_force_at(i, k, c, update, kin.world_point(i, body, c.shape_from[k], s),
-                              kin.world_point(i, body, c.shape_to[k], s), s.vel[i, body])
-
-    @wp.func
-    def apply_hand_object(m: ModelArrays, i: int, c: ObjectContact, update: int, s: Scratch):
-        """Add every hand shape's cylinder force to s.f_ext; at ``update``, the opposite force
-        to the cylinder's wrench of this step (needs kinematics and body velocities)."""
-        if c.enabled != 0:
-            total = vec3()
-            for k in range(c.n_shapes):
-                f_n, force, point = shape_force(m, i, k, c, update, s)
-                if f_n > scalar(0.0):
-                    body = c.shape_body[k]
-                    s.f_ext[i, body] = s.f_ext[i, body] + sp.force_at(point, force)
-                    total = total - force
-                    if update != 0:
-                        fb.add_force(c.body, i, point, -force)
-            if update != 0:
-                c.hand_force[i] = total
-
-    @wp.func
     def rim_point(b: FreeBody, i: int, j: int, n_rim: int):
         """Body-frame point j of the 2 n_rim rim points (bottom rim first)."""
         rim = j // n_rim
@@ -272,7 +248,6 @@ def make_object_contacts(T: SimpleNamespace, sp, st, kin, fb):
 
     return SimpleNamespace(ObjectContact=ObjectContact, contact_law=contact_law,
                            segment_parameter=segment_parameter, point_cylinder=point_cylinder,
-                           shape_force=shape_force, shape_force_at=shape_force_at,
-                           apply_hand_object=apply_hand_object,
+                           shape_force_at=shape_force_at,
                            apply_table=apply_table, step_object=step_object,
                            grip_force=grip_force, rim_point=rim_point)

@@ -1,29 +1,42 @@
-"""The CPU SIMD fast path: one Warp thread advances a *group* of W instances held in lanes.
+"""The engine's dynamics: one Warp thread advances a *group* of W instances held in lanes.
 
-The physics is that of the scalar kernel (kinematics.py, springs.py, dynamics.py, step.py),
-written once more over the lane algebra of lanes.py: Warp vectors cannot hold vectors, so the
-scalar kernel's vec3 / mat66 code cannot be instantiated with a lane as its scalar, and a
-source-to-source generator would be larger than this file. Kept to the subset the benchmarks,
-plain reaches and walking use: float32, semi-implicit Euler, revolute and prismatic joints,
-muscle or joint springs, ground contact with stiction (simd_contacts.py), the Eq. 8 ramp, the
-||q - q_EP|| < tol EP schedule, EP hold times, cyclic schedules and push-offs (simd_step.py),
-the walking balance rule (simd_gait.py), the floating origin, per-lane divergence and falls;
-no free cylinder, boxes or RK4 (warp_ep/simd.py checks this, and tests/test_simd.py and
-tests/test_simd_gait.py hold every part to the scalar path).
+Written once over the lane algebra of lanes.py and generated per width and precision (8 float32
+lanes on the CPU, one lane per thread on CUDA, one float64 lane on either): revolute and
+prismatic joints, muscle or joint springs, ground contact with stiction (simd_contacts.py), the
+free cylinder and static boxes (simd_objects.py, in the kernels built with them), the walking
+balance rule (simd_gait.py); the time step, schedule and integrators are simd_step.py's.
 
-Per step, with the same equations as the scalar kernel (see those files for their derivation):
-forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
-c_b = v_b x S_b qd_b; spring forces (Eq. 6) as world spatial forces; the world-frame ABA
-(dynamics.py) with each articulated inertia stored as its 21 independent entries; then
-qd += dt qdd, q += dt qd. At one lane per thread (CUDA), models without ground contact, fall test
-or walking rule take the same dynamics in link coordinates instead (simd_link.py), which moves
-fewer numbers per body through the scratch; everything else here is shared by both.
+Per step: forward kinematics R_b, x_b, S_b = (a, x_b x a); velocities v_b = v_p + S_b qd_b,
+c_b = v_b x S_b qd_b; spring forces (paper Eq. 4-6) as world spatial forces; then forward
+dynamics by the articulated-body algorithm (Featherstone 2008, Table 7.1), solving paper Eq. 7,
+``tau = I(q) qdd + C(q, qd) qd + G(q)``, for ``qdd`` without forming I(q), in world coordinates
+(no per-body transforms), each articulated inertia stored as its 21 independent entries:
+
+pass 2, leaves to root:  I^A_i = I_i + (children's terms),
+                         p^A_i = v_i x* I_i v_i - f_ext_i + (children's terms),
+                         U_i = I^A_i S_i,   D_i = S_i . U_i,   u_i = tau_i - S_i . p^A_i
+                         I^A_p += I^A_i - U_i U_i^T / D_i
+                         p^A_p += p^A_i + (I^A_i - U_i U_i^T / D_i) c_i + U_i u_i / D_i
+pass 3, root to leaves:  a'_i = a_p + c_i,   qdd_i = (u_i - U_i . a'_i) / D_i,
+                         a_i = a'_i + S_i qdd_i,  with a_world = (0, -g) (gravity as a base
+                         acceleration).
+
+Springs (muscle mode, the paper's): spring ``s`` joins point ``a`` on body ``A`` to point ``b``
+on body ``B``; with ``u = (b - a) / l`` the tension ``F = K (l - l_r) + B dl/dt`` pulls ``b`` by
+``-F u`` and ``a`` by ``+F u``, as external spatial forces exactly the generalised force
+``J^T f``. Joint mode (for comparison, DESIGN §6): ``tau_j = -K (q_j - q_r) - B dq_j/dt``, the
+"rest length" array holding rest angles ``q_r``.
+
+At one lane per thread (CUDA), models without ground contact, fall test, walking rule or
+objects take the same dynamics in link coordinates instead (simd_link.py), which moves fewer
+numbers per body through the scratch; everything else here is shared by both. The oracles
+(tests/test_dynamics.py: the NumPy Lagrangian; tests/test_mujoco_parity.py: MuJoCo on the
+exported MJCF; tests/test_invariants.py: energy and period) run on these kernels.
 
 Lanes never mix: every operation is elementwise over the W instances, so a NaN in one lane
-stays there. A lane that diverges is flagged DIVERGED, its state is frozen at the diverged values
-(as the scalar kernel leaves it), and its later frames stay NaN; the other lanes go on. Arrays
-are indexed [group, ...] and hold one lane per element; warp_ep/simd.py converts from and to the
-instance-major layout and pads the last group with copies of a real instance, never written out.
+stays there. Arrays are indexed [group, ...] and hold one lane per element; warp_ep/simd.py
+converts from and to the instance-major layout and pads the last group with copies of a real
+instance, never written out.
 """
 
 
@@ -38,14 +51,14 @@ from .simd_objects import make_simd_objects
 
 
 def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> SimpleNamespace:
-    """The lane dynamics over ``L`` with the scalar kernels ``K`` of the same precision (their
+    """The lane dynamics over ``L`` with the posture kernels ``K`` of the same precision (their
     model struct; with ``objects``, their cylinder and box structs and contact laws,
     simd_objects.py, in a Warp module of its own)."""
     st = K.structs
     W = L.width
     real = L.real
     lane, ilane, lane3, lane33, lane_inertia = L.lane, L.ilane, L.lane3, L.lane33, L.lane_inertia
-    ModelArrays = st.ModelArrays  # the model struct of the scalar kernels, same precision
+    ModelArrays = st.ModelArrays  # the model struct (kernels/structs.py), same precision
     # one Warp module per (width, precision); float32 keeps the plain name
     module = f"warp_ep_simd{W}" + ("" if L.precision == "float32" else "_" + L.precision) + \
         ("_objects" if objects else "")
@@ -116,7 +129,7 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
         push_spring: wp.array2d(dtype=ilane)  # [group, ep] spring the push lengthens
         push_amount: wp.array(dtype=lane)  # m added to that rest length during a push
         push_steps: wp.array(dtype=ilane)  # duration of a push, steps
-        recentre_dof: int  # floating origin along this world slide (-1: none; step.py)
+        recentre_dof: int  # floating origin along this world slide (-1: none; simd_step.py)
         recentre_span: real  # m, the origin moves by this much at a time
         recentre_axis: L.vec3  # the slide's world axis
         gait: LaneGait  # state-dependent walking EPs (simd_gait.py; enabled = 0: none)

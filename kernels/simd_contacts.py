@@ -1,12 +1,27 @@
-"""Ground contact over lanes: contacts.sphere_force for W instances at once (SIMD fast path).
+"""Penalty contact of body-fixed spheres with the ground plane, with stiction, over lanes.
 
-The same law as kernels/contacts.py (see there): penetration ``delta = r - (n . c - d)``,
-Hunt-Crossley ``f_n = max(k delta^1.5 (1 - c_d n . v), 0)``, a stiction spring to the anchor
-``f_t = -k_t (p - a)_t - b_t v_t`` scaled onto the friction cone ``|f_t| <= mu f_n``, the anchor
-set at touchdown and slid along when the spring alone leaves the cone. The scalar kernel
-branches per instance; here the forces are formed in every lane and masked (``delta > 0``,
-``f_n > 0``), and the per-lane decisions on the anchors (touchdown, lift-off, sliding) are short
-loops over the W lanes.
+Each contact sphere (centre ``c`` on its body, radius ``r``) against the plane ``n . x = d``:
+penetration ``delta = r - (n . c - d)``, rate ``ddelta = -n . v``, contact point ``p = c - r n``.
+
+* normal force, Hunt & Crossley (1975): ``f_n = k delta^1.5 (1 + c_d ddelta)``, clipped at 0 so
+  the ground never pulls;
+* friction, a stiction spring with Coulomb slip: when a sphere touches down its contact point
+  is anchored; the tangential force is ``f_t = -k_t (p - a)_t - b_t v_t``. If ``|f_t|`` would
+  exceed ``mu f_n`` it is scaled onto the friction cone and the anchor slides along with the
+  point, so that below the cone a body truly sticks (no creep) and above it slides with
+  Coulomb friction ``mu f_n``. ``|f_t| <= mu f_n`` always.
+
+Each sphere's ``k``, ``k_t`` and ``b_t`` are multiplied by its ``sphere_scale`` (1 for feet;
+``m_body / reference_mass`` for spheres on light bodies such as 3-4 g fingertips, on which the
+shared constants are unstable: see ``warp_ep.ground.Ground``). Forces act at ``p`` as external
+spatial forces on the body (``J^T f``). Anchors are state, updated once per time step (at the
+step's first force evaluation).
+
+Over lanes the forces are formed in every lane and masked (``delta > 0``, ``f_n > 0``); the
+per-lane decisions on the anchors (touchdown, lift-off, sliding) are short loops over the W
+lanes. In the kernels built with objects, :func:`apply_contacts` adds the cylinder's and the
+boxes' forces too (simd_objects.py). Held to an independent NumPy form of the law by
+tests/test_simd.py.
 """
 
 

@@ -1,17 +1,37 @@
-"""The walking balance rule over lanes: kernels/gait.py for W instances at once (SIMD path).
+"""The walking balance rule, over lanes: state-dependent walking EPs (paper §III-B, the
+"second category": plan the foot placement, then the leg EP), a SIMBICON-style balance rule
+(Yin, Loken & van de Panne 2007) in EP form.
 
-The same rule, function by function (same names; each docstring names its gait.py
-counterpart): per step the leg and trunk rest lengths are set from rest angles chosen from the
-state, the swing thigh at the world angle ``phi_0 + c_d d + c_v v`` (foot placement), the
-stance hip holding the pelvis pitch and cancelling the reactions of the swing hip and trunk
-springs, per-phase knee and ankle angles, and a rest angle becomes a rest length through the
-hinge fit ``l^2 = a + b cos q + c sin q`` (see gait.py for the derivation).
+The gait cycle has four phases (the four EPs of paper Fig. 8): right stance with the left leg
+lifting (phase 0, on phase time), right stance with the left leg reaching until the left foot
+touches the ground (phase 1, on contact), then the mirror (phases 2, 3). In every step the
+rest lengths of the leg and trunk springs are set from rest *angles* chosen from the state:
 
-What differs between lanes is the phase (each lane's current EP): it picks the targets and
-which leg stands. So the targets are gathered per lane (:func:`phase_target`), every leg
-spring's rest angle is formed for both roles and the lane's role is selected
+* swing hip: the swing thigh held at a world angle ``phi = phi_0 + c_d d + c_v v`` (forward
+  positive), where ``d`` is the horizontal offset of the whole-body centre of mass in front of
+  the stance ankle and ``v`` its forward velocity (the foot-placement rule); rest angle
+  ``phi + pelvis`` (thigh world angle = hip - pelvis pitch);
+* stance hip: the pelvis held in the world frame, rest angle ``q_hip - k_p (pelvis - pelvis_0)
+  - k_d pelvis_rate``, plus the offset whose torque cancels the reactions of the swing hip and
+  trunk springs on the pelvis (SIMBICON's ``tau_stance = -tau_torso - tau_swing``);
+* trunk: the upper trunk held at a world pitch, rest angle ``trunk_0 - pelvis``;
+* knees and ankles: per-phase rest angles (from the normative curves, then searched).
+
+A rest angle becomes a rest length through the spring's exact hinge geometry: a spring joining
+points fixed to the two bodies of one hinge has ``l(q)^2 = a + b cos q + c sin q``; ``(a, b, c)``
+are fitted per spring on the host (``fit``), so ``l_r = l(angle)`` costs one sqrt. Every other
+spring (arms) keeps following the EP schedule.
+
+Slots (per instance): dofs ``r_hip r_knee r_ankle l_hip l_knee l_ankle torso pelvis``; targets
+per phase ``swing_thigh knee_swing ankle_swing knee_stance ankle_stance trunk pelvis`` (rad);
+gains ``c_d (rad/m) c_v (rad s/m) k_p (-) k_d (s)``.
+
+Over lanes, what differs between lanes is the phase (each lane's current EP): it picks the
+targets and which leg stands. So the targets are gathered per lane (:func:`phase_target`),
+every leg spring's rest angle is formed for both roles and the lane's role is selected
 (:func:`select`), and the stance hip's rule is evaluated for the stance leg of each lane. The
-arithmetic stays elementwise; sin / cos are the lane polynomials of lanes.py.
+arithmetic stays elementwise; sin / cos are those of lanes.py. The host side (the slots, the
+hinge fits, the per-phase targets) is warp_ep/gait_rule.py.
 """
 
 
@@ -19,7 +39,8 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .gait import PELVIS_SLOT, TORSO_SLOT
+TORSO_SLOT = 6  # the slot of the torso spring (0-5: both legs' hip, knee, ankle)
+PELVIS_SLOT = 7  # in `dof` only: the pelvis pitch coordinate
 
 
 def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
@@ -171,7 +192,7 @@ def make_simd_gait(L: SimpleNamespace, ModelArrays, LaneScratch, LaneContact):
                                select(swings, ankle_swing, ankle_stance))
             set_rest_angle(m, rule, rest, g, TORSO_SLOT, phase_target(rule, g, phase, 5) - pelvis)
             # stance hip: the pelvis's world pitch PD, plus the reactions of the swing hip and
-            # the trunk springs on the pelvis cancelled (gait.py: tau_stance = -tau_torso -
+            # the trunk springs on the pelvis cancelled (SIMBICON: tau_stance = -tau_torso -
             # tau_swing), for the stance leg of each lane
             swing_torque = select(right_stance, elastic_torque(rule, stiffness, rest, q, g, 3),
                                   elastic_torque(rule, stiffness, rest, q, g, 0))

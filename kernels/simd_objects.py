@@ -8,7 +8,7 @@ box_contacts.py (body capsules against boxes, :func:`capsule_box`) give the forc
 force goes back into that lane's external force on the body, ``(p x f, f)`` at the world
 origin as the springs' and the ground's. The cylinder's Newton-Euler step is free_body.py's.
 
-The cylinder's and the boxes' arrays are the scalar kernels' structs, instance-major: lane l of
+The cylinder's and the boxes' arrays are those structs (scalar, per instance): lane l of
 group g is instance ``i = g W + l``, and warp_ep/simd.py pads them to whole groups with copies
 of instance 0, as it pads the lanes. Only the time steps built with ``objects`` (their own Warp
 modules) carry them: runs without a cylinder or boxes compile none of this.
@@ -21,7 +21,7 @@ import warp as wp
 
 
 def make_simd_objects(L: SimpleNamespace, K: SimpleNamespace, LaneScratch):
-    """``K``: the scalar kernels of the lanes' precision (their structs and contact laws)."""
+    """``K``: the posture kernels of the lanes' precision (their structs and contact laws)."""
     W, real = L.width, L.real
     vec3, vec6, mat33 = K.types.vec3, K.types.vec6, K.types.mat33
     sp, objc, boxc, fb = K.spatial, K.object_contacts, K.box_contacts, K.free_body

@@ -1,14 +1,35 @@
-"""The SIMD fast path's time step: step.py's schedule and integrator over lanes of W instances.
+"""The engine's time step: one thread advances a group of W instances many steps per launch.
 
-Per step and lane, as step.simulate: the Eq. 8 ramp ``l_r = l_from + (l_EP - l_from)
-min((r + 1) / T, 1)``, the walking balance rule (simd_gait.py), the push-off in force, qdd by
-the lane ABA (simd.py), semi-implicit Euler ``qd += dt qdd, q += dt qd``, the floating origin,
-the divergence test (non-finite state or |qd| > max_speed), the push-off fired by its
-touchdown, the switch to the next EP once ``||q - q_EP|| < tol`` (or once its hold time has
-passed and, for a gait phase ended by contact, its foot is down), after the last EP to
-cycle_start, and a frame every ``every`` steps. The bookkeeping that differs between lanes
-(counters, EP switches, pushes, origin shifts, status) runs as short loops over the W lanes;
-the physics is elementwise. A group whose lanes have all stopped returns.
+Per step and lane: set the springs' rest lengths from the EP schedule (the Eq. 8 ramp), the
+walking balance rule (simd_gait.py) and the push-off in force; qdd by the ABA (simd.py, or
+simd_link.py at one lane); integrate, by semi-implicit Euler ``qd += dt qdd, q += dt qd`` or by
+classical RK4 (stages 1, 2, 2, 1); advance the free cylinder if there is one (free_body.py, with
+the hand's forces of the step's first evaluation and the table's); move the floating origin;
+test for divergence (non-finite state or |qd| > max_speed) and falls; fire a push-off at its
+touchdown; switch to the next EP once ``||q - q_EP|| < tol`` (paper §III-A; or once its hold
+time has passed and, for a gait phase ended by contact, its foot is down; after the last EP to
+cycle_start); and record a frame every ``every`` steps.
+
+Rest-length ramp (Eq. 8): during the ``r``-th step (r = 0, 1, ...) after EP ``e`` was set,
+``l_r = l_from + (l_EP,e - l_from) * min((r + 1) / T_e, 1)``, where ``l_from`` is the rest length
+in force when EP ``e`` was set. RK4 holds the rest lengths fixed within a step, as MuJoCo does
+when ``tendon_lengthspring`` is updated between steps.
+
+A lane whose state becomes non-finite or faster than ``max_speed`` is flagged DIVERGED and
+stops (its state frozen, its later frames NaN); lanes never mix, so it cannot affect any other
+instance.
+
+Floating origin (``LaneParams.recentre_dof >= 0``, the planar base's forward slide): the
+dynamics work in world-frame spatial quantities, whose terms grow with the distance from the
+origin (``v + w x p``) and cancel; in float32 a walker 27 m out diverged. Whenever the slide
+passes ``+-recentre_span`` the lane's world origin moves by that span along the slide's axis
+(integer metres, exact in float32): the slide coordinate and every stiction anchor move back,
+the shift is added to ``LaneState.origin``, and the recorder writes the slide as
+``q + origin``. Not with world-fixed objects (the cylinder, boxes).
+
+The bookkeeping that differs between lanes (counters, EP switches, pushes, origin shifts,
+status) runs as short loops over the W lanes; the physics is elementwise. A group whose lanes
+have all stopped returns.
 """
 
 
@@ -16,7 +37,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .step import DIVERGED, FALLEN, RUNNING
+from .status import DIVERGED, FALLEN, RUNNING
 
 
 #: registers per thread allowed to the one-lane time steps on CUDA (0: the compiler's choice):

@@ -1,7 +1,7 @@
 """The Warp structs the kernels share: the static model and the per-instance scratch.
 
 ``ModelArrays`` mirrors :class:`warp_ep.models.Model` (uploaded once, shared by every instance);
-``Scratch`` holds per-(instance, body) working memory of the dynamics, indexed ``[instance, body]``.
+``Scratch`` holds a posture's per-(instance, body) kinematics, indexed ``[instance, body]``.
 """
 
 
@@ -11,7 +11,7 @@ import warp as wp
 
 
 def make_structs(T: SimpleNamespace) -> SimpleNamespace:
-    scalar, vec3, vec6, mat33, mat66 = T.scalar, T.vec3, T.vec6, T.mat33, T.mat66
+    scalar, vec3, vec6, mat33 = T.scalar, T.vec3, T.vec6, T.mat33
 
     @wp.struct
     class ModelArrays:
@@ -44,18 +44,10 @@ def make_structs(T: SimpleNamespace) -> SimpleNamespace:
 
     @wp.struct
     class Scratch:
+        """A posture's kinematics, per (instance, body): what the statics and planning kernels
+        compute and read (the engine's own scratch is kernels/simd.py's LaneScratch)."""
         rot: wp.array2d(dtype=mat33)  # body world rotation
         pos: wp.array2d(dtype=vec3)  # body world origin
         motion: wp.array2d(dtype=vec6)  # joint motion subspace S_i (world)
-        vel: wp.array2d(dtype=vec6)  # body spatial velocity v_i
-        bias_acc: wp.array2d(dtype=vec6)  # velocity-product acceleration c_i
-        art_inertia: wp.array2d(dtype=mat66)  # articulated-body inertia I^A_i
-        art_force: wp.array2d(dtype=vec6)  # articulated bias force p^A_i
-        u_vec: wp.array2d(dtype=vec6)  # U_i = I^A_i S_i
-        d_inv: wp.array2d(dtype=scalar)  # 1 / (S_i . U_i)
-        u_scalar: wp.array2d(dtype=scalar)  # u_i = tau_i - S_i . p^A_i
-        acc: wp.array2d(dtype=vec6)  # body spatial acceleration a_i
-        f_ext: wp.array2d(dtype=vec6)  # external spatial force on body i (springs, contacts)
-        tau: wp.array2d(dtype=scalar)  # generalised force applied directly at joint i
 
     return SimpleNamespace(ModelArrays=ModelArrays, Scratch=Scratch)

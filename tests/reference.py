@@ -82,9 +82,48 @@ def coriolis(model, q, qd, eps=1e-6):
     return mdot @ qd - 0.5 * np.einsum("ijk,j,k->i", dM, qd, qd)
 
 
-def forward_dynamics(model, q, qd, rest, K, B):
-    return np.linalg.solve(mass_matrix(model, q),
-                           generalized_forces(model, q, qd, rest, K, B) - coriolis(model, q, qd))
+def ground_forces(model, q, qd, ground):
+    """Generalised forces J^T f of the contact spheres on the plane n . x = offset, anchors of
+    the stiction springs at the world origin: per sphere in contact (penetration
+    delta = r + offset - n . c > 0, contact point p = c - r n, its velocity v = J_p qd),
+    Hunt-Crossley f_n = max(k s delta^1.5 (1 - c_d n . v), 0), tangential
+    f_t = -k_t s (p - (n . p) n) - b_t s (v - (n . v) n) clipped to |f_t| <= mu f_n, with s the
+    sphere's factor on the constants (ground.sphere_scale); no force where f_n = 0."""
+    rot, pos = body_transforms(model, q)
+    n = np.asarray(ground.normal, float)
+    n = n / np.linalg.norm(n)
+    scale = ground.sphere_scale(model)
+    tau = np.zeros(model.n_dof)
+    for k in range(model.n_contacts):
+        body = int(model.contact_body[k])
+        radius = float(model.contact_radius[k])
+        centre = point_world(rot, pos, body, model.contact_point[k])
+        delta = radius + ground.offset - n @ centre
+        if delta <= 0:
+            continue
+        point = centre - radius * n
+        J = point_jacobian(model, rot, pos, body, point)
+        v = J @ qd
+        f_n = max(ground.stiffness * scale[k] * delta ** 1.5 * (1 - ground.damping * (n @ v)),
+                  0.0)
+        if f_n <= 0:
+            continue
+        stretch = point - (n @ point) * n
+        slip = v - (n @ v) * n
+        f_t = -ground.tangential_stiffness * scale[k] * stretch \
+            - ground.tangential_damping * scale[k] * slip
+        size = np.linalg.norm(f_t)
+        if size > ground.friction * f_n:
+            f_t *= ground.friction * f_n / size
+        tau += J.T @ (f_n * n + f_t)
+    return tau
+
+
+def forward_dynamics(model, q, qd, rest, K, B, ground=None):
+    tau = generalized_forces(model, q, qd, rest, K, B)
+    if ground is not None:
+        tau = tau + ground_forces(model, q, qd, ground)
+    return np.linalg.solve(mass_matrix(model, q), tau - coriolis(model, q, qd))
 
 
 def random_tree_model(seed=0, n_bodies=7):

@@ -1,5 +1,7 @@
-"""The CPU SIMD fast path (kernels/lanes.py, simd.py, simd_step.py; warp_ep/simd.py) is the
-same physics as the scalar reference path: accelerations, trajectories, EP schedule, status."""
+"""The engine's lane kernels (kernels/lanes.py, simd*.py; warp_ep/simd.py): lane algebra and
+layout, 8 float32 lanes against one float64 lane (trajectories, EP schedule, status, ground
+contact against the NumPy reference), lanes never mixing, the GPU's width and layout on the
+CPU, scratch written before read, register caps and the cost model."""
 
 import numpy as np
 import pytest
@@ -11,6 +13,8 @@ from warp_ep.errors import InputError
 from warp_ep.models import get_model
 from warp_ep.scene import FallTest, Scene
 from warp_ep.simd import forward_dynamics_simd, from_lanes, to_lanes
+
+from reference import forward_dynamics as reference_dynamics
 
 HUMANOID = get_model("humanoid")
 ARM = get_model("arm3")
@@ -60,45 +64,27 @@ def test_lane_sincos_matches_libm():
     assert np.abs(c.numpy() - np.cos(x64)).max() < 5e-7
 
 
-@pytest.mark.parametrize("model, spring_mode", [(HUMANOID, "muscle"), (ARM, "muscle"),
-                                                (ARM, "joint")])
-def test_lane_accelerations_match_the_scalar_aba(model, spring_mode):
-    """qdd of random states (springs, gravity, velocity terms): the SIMD path's float32 error
-    against the float64 scalar ABA is that of the float32 scalar ABA."""
-    M = 13  # not a multiple of the lane width
-    q, qd, rest, K, B = random_states(model, M, seed=2)
-    if spring_mode == "joint":
-        rest = q[:, model.spring_dof] + 0.1
-    ref = forward_dynamics(model, q, qd, rest, K, B, spring_mode=spring_mode,
-                           precision="float64")
-    scalar32 = forward_dynamics(model, q, qd, rest, K, B, spring_mode=spring_mode,
-                                precision="float32")
-    lanes = forward_dynamics_simd(model, q, qd, rest, K, B, spring_mode=spring_mode)
-    assert np.abs(ref).max() > 10.0
-    float32_error = np.abs(scalar32 - ref).max()
-    assert np.abs(lanes - ref).max() <= 4 * float32_error + 1e-4 * np.abs(ref).max()
-
-
-def test_simd_trajectory_matches_the_scalar_paths_over_one_second():
-    """The bench start (random EPs, ramping springs), 13 humanoids (not a multiple of 8): q
-    against the scalar float64 path, everything else against the scalar float32 path."""
+def test_float32_lanes_follow_the_float64_lane_over_one_second():
+    """The bench start (random EPs, ramping springs), 13 humanoids (not a multiple of 8): the
+    CPU's 8 float32 lanes against the float64 lane, the engine's two precisions (the float64
+    lane itself is held to MuJoCo and the Lagrangian oracle, test_mujoco_parity.py and
+    test_dynamics.py)."""
     batch = bench_batch(HUMANOID, 13, seed=3)
-    ref64 = simulate(batch, duration=1.0, record_every=50, precision="float64", kernel="scalar")
-    ref32 = simulate(batch, duration=1.0, record_every=50, kernel="scalar")
-    fast = simulate(batch, duration=1.0, record_every=50, kernel="simd")
+    ref64 = simulate(batch, duration=1.0, record_every=50, precision="float64")
+    fast = simulate(batch, duration=1.0, record_every=50)
     assert np.abs(ref64.q[:, -1] - ref64.q[:, 0]).max() > 0.5  # the bodies really moved
-    assert fast.q.shape == ref32.q.shape and np.isfinite(fast.q).all()
+    assert fast.q.shape == ref64.q.shape and np.isfinite(fast.q).all()
     assert np.abs(fast.q - ref64.q).max() < 2e-4
     assert np.abs(fast.qd - ref64.qd).max() < 2e-2
-    assert np.abs(fast.hand - ref32.hand).max() < 1e-4
-    assert np.abs(fast.energy - ref32.energy).max() < 1e-5 * np.abs(ref32.energy).max()
-    assert np.array_equal(fast.status, ref32.status)
-    assert np.array_equal(fast.ep_start_step, ref32.ep_start_step)
+    assert np.abs(fast.hand - ref64.hand).max() < 1e-4
+    assert np.abs(fast.energy - ref64.energy).max() < 1e-5 * np.abs(ref64.energy).max()
+    assert np.array_equal(fast.status, ref64.status)
+    assert np.array_equal(fast.ep_start_step, ref64.ep_start_step)
 
 
-def test_simd_ep_schedule_switches_like_the_scalar_path():
+def test_ep_schedule_switches_alike_in_both_precisions():
     """Two EPs per arm reach, switched once ||q - q_EP|| < tol, with per-instance T and tol:
-    the same switch steps and settled flags as the scalar path."""
+    the same switch steps (within a step) and settled flags in float32 as in float64."""
     rng = np.random.default_rng(5)
     N = 11
     targets = np.column_stack([rng.uniform(0.3, 0.55, N), rng.uniform(-0.4, 0.1, N)])
@@ -107,8 +93,8 @@ def test_simd_ep_schedule_switches_like_the_scalar_path():
     batch = Batch.build(ARM, np.stack([ep0, ep1], axis=1), ramp_steps=rng.integers(50, 300, N),
                         switch_tol=rng.uniform(0.05, 0.2, N),
                         stiffness=rng.uniform(5e3, 2e4, (N, 3)))
-    ref = simulate(batch, duration=1.5, record_every=10, kernel="scalar")
-    fast = simulate(batch, duration=1.5, record_every=10, kernel="simd")
+    ref = simulate(batch, duration=1.5, record_every=10, precision="float64")
+    fast = simulate(batch, duration=1.5, record_every=10)
     assert (ref.ep_start_step[:, 1] > 0).sum() >= N // 2  # the second EP was reached
     assert np.abs(fast.ep_start_step - ref.ep_start_step).max() <= 1
     assert np.array_equal(fast.status, ref.status)
@@ -125,17 +111,17 @@ def test_a_diverging_lane_stops_alone():
     K[3] = 1e9
     bad = Batch.build(ARM, batch.ep_q, stiffness=K, ramp_steps=batch.ramp_steps)
     good = bad.select(np.r_[0:3, 4:N])
-    run_bad = simulate(bad, duration=0.3, record_every=5, kernel="simd")
-    run_good = simulate(good, duration=0.3, record_every=5, kernel="simd")
+    run_bad = simulate(bad, duration=0.3, record_every=5)
+    run_good = simulate(good, duration=0.3, record_every=5)
     assert run_bad.status[3] == DIVERGED
     assert (run_bad.status[np.r_[0:3, 4:N]] != DIVERGED).all()
     assert np.isnan(run_bad.q[3, -1]).all() and np.isfinite(run_bad.q[3, 0]).all()
     others = np.r_[0:3, 4:N]
     for name in ("q", "qd", "hand", "energy"):
         assert np.array_equal(getattr(run_bad, name)[others], getattr(run_good, name)), name
-    scalar = simulate(bad, duration=0.3, record_every=5, kernel="scalar")
-    assert scalar.status[3] == DIVERGED
-    assert np.array_equal(np.isnan(scalar.q), np.isnan(run_bad.q))  # stopped at the same frame
+    one_lane = simulate(bad, duration=0.3, record_every=5, precision="float64")
+    assert one_lane.status[3] == DIVERGED  # and at one lane per thread, stopped at that frame
+    assert np.array_equal(np.isnan(one_lane.q), np.isnan(run_bad.q))
 
 
 @pytest.mark.parametrize("N", [1, 7, 9])
@@ -143,8 +129,8 @@ def test_batch_sizes_not_a_multiple_of_the_width(N):
     """Each instance's result does not depend on the batch it runs in (padding is never
     written out, lanes never mix)."""
     full = bench_batch(HUMANOID, 16, seed=4)
-    ref = simulate(full, duration=0.05, record_every=10, kernel="simd")
-    part = simulate(full.select(slice(0, N)), duration=0.05, record_every=10, kernel="simd")
+    ref = simulate(full, duration=0.05, record_every=10)
+    part = simulate(full.select(slice(0, N)), duration=0.05, record_every=10)
     assert part.q.shape[0] == N
     assert np.array_equal(part.q, ref.q[:N])
     assert np.array_equal(part.energy, ref.energy[:N])
@@ -152,75 +138,32 @@ def test_batch_sizes_not_a_multiple_of_the_width(N):
 
 def test_two_workers_give_the_one_process_result():
     batch = bench_batch(ARM, 21, seed=6)
-    one = simulate(batch, duration=0.1, record_every=10, kernel="simd")
-    two = simulate(batch, duration=0.1, record_every=10, kernel="simd", workers=2)
+    one = simulate(batch, duration=0.1, record_every=10)
+    two = simulate(batch, duration=0.1, record_every=10, workers=2)
     assert np.array_equal(one.q, two.q)
-
-
-def test_kernel_choice_and_errors():
-    batch = bench_batch(ARM, 3)
-    with pytest.raises(InputError, match="kernel"):
-        simulate(batch, duration=0.01, kernel="vector")
-    # float64 runs on the lane kernels (one lane per thread)
-    assert simulate(batch, duration=0.01, kernel="simd", precision="float64").q.dtype == np.float64
-    from warp_ep.boxes import SolidBox
-
-    with pytest.raises(InputError, match="solid boxes"):
-        simulate(batch, Scene(boxes=[SolidBox((2.0, 0.0, 0.0), (0.1, 0.1, 0.1))]),
-                 duration=0.01, kernel="simd")
-    # "auto" falls back to the scalar kernel where the SIMD path does not apply
-    boxes = [SolidBox((2.0, 0.0, 0.0), (0.1, 0.1, 0.1))]
-    auto = simulate(batch, duration=0.01, record_every=5, boxes=boxes)
-    scalar = simulate(batch, duration=0.01, record_every=5, boxes=boxes, kernel="scalar")
-    assert np.array_equal(auto.q, scalar.q)
-
-
-@pytest.mark.parametrize("precision", ["float32", "float64"])
-def test_lane_rk4_matches_the_scalar_rk4(precision):
-    """RK4 on the lane kernels (stage states in scratch, anchors moved at the first stage)
-    against the scalar kernel's RK4: 1 s of reaches, to round-off."""
-    batch = bench_batch(ARM, 11)
-    run = dict(duration=1.0, integrator="rk4", precision=precision, record_every=50)
-    lanes = simulate(batch, kernel="simd", **run)
-    scalar = simulate(batch, kernel="scalar", **run)
-    assert lanes.integrator == "rk4" and lanes.q.dtype == np.dtype(precision)
-    assert np.abs(lanes.q[:, -1] - lanes.q[:, 0]).max() > 0.1  # moving
-    tol = {"float32": 1e-4, "float64": 1e-12}[precision]
-    assert np.abs(lanes.q - scalar.q).max() < tol
-
-
-def test_auto_takes_the_lane_kernel_on_cuda_too():
-    """The choice alone (no GPU needed): on CUDA "auto" means the lane kernel where it can run,
-    measured 3.2x the scalar kernel's rate on an H100; "scalar" asks for the scalar kernel."""
-    from warp_ep.simd import choose_kernel
-
-    batch = bench_batch(ARM, 3)
-    options = dict(integrator="euler", precision="float32", device="cuda")
-    assert choose_kernel("auto", batch, **options) == "simd"
-    for other in ({"integrator": "rk4"}, {"precision": "float64"}):
-        assert choose_kernel("auto", batch, **{**options, **other}) == "simd"
-    assert choose_kernel("scalar", batch, **options) == "scalar"
-    assert choose_kernel("simd", batch, **options) == "simd"
 
 
 WALKER = get_model("humanoid-walk")
 
 
-def test_lane_ground_contact_accelerations_match_the_scalar_kernel():
+@pytest.mark.parametrize("precision, tolerance", [("float64", 1e-8), ("float32", 2e-3)])
+def test_ground_contact_accelerations_match_the_numpy_reference(precision, tolerance):
     """Planar base, feet pressed up to 5 cm into the floor: Hunt-Crossley normal forces and
-    cone-clipped stiction forces in the lane ABA as in the scalar one."""
+    cone-clipped stiction forces (anchors at the world origin) in the engine's ABA against the
+    NumPy Lagrangian with the same contact law written independently (tests/reference.py);
+    tolerance relative to the largest qdd."""
     rng = np.random.default_rng(0)
     M = 13
     q, qd, rest, K, B = random_states(WALKER, M, seed=7)
     q[:, 1] = rng.uniform(-0.05, 0.0, M)  # slide z of the base
     ground = Ground()
-    ref = forward_dynamics(WALKER, q, qd, rest, K, B, precision="float64", ground=ground)
+    lanes = forward_dynamics(WALKER, q, qd, rest, K, B, precision=precision, ground=ground)
     free = forward_dynamics(WALKER, q, qd, rest, K, B, precision="float64")
-    scalar32 = forward_dynamics(WALKER, q, qd, rest, K, B, precision="float32", ground=ground)
-    lanes = forward_dynamics_simd(WALKER, q, qd, rest, K, B, ground=ground)
-    assert np.abs(ref - free).max() > 1e3  # the contacts matter
-    float32_error = np.abs(scalar32 - ref).max()
-    assert np.abs(lanes - ref).max() <= 4 * float32_error + 1e-5 * np.abs(ref).max()
+    expected = np.array([reference_dynamics(WALKER, q[i], qd[i], rest[i], K[i], B[i],
+                                            ground=ground) for i in range(M)])
+    assert np.abs(expected - free).max() > 1e3  # the contacts matter
+    scale = np.abs(expected).max()
+    assert np.abs(lanes - expected).max() < tolerance * scale
 
 
 def test_walker_standing_on_the_ground_matches_the_scalar_path():
@@ -269,16 +212,15 @@ def test_bench_names_the_kernel_that_ran():
     from warp_ep.bench import bench_case
 
     fast = bench_case("arm3", batch=20, steps=20, repeats=1)
-    assert fast["kernel"] == "simd" and fast["instance_steps_per_s"] > 0
-    rk4 = bench_case("arm3", batch=20, steps=20, repeats=1, integrator="rk4")
-    assert rk4["kernel"] == "simd"
-    two = bench_case("arm3", batch=20, steps=20, repeats=1, workers=2, kernel="simd")
-    assert two["kernel"] == "simd" and two["pool_seconds"] >= two["seconds"] > 0
+    assert fast["kernel"] == "lanes8" and fast["instance_steps_per_s"] > 0
+    rk4 = bench_case("arm3", batch=20, steps=20, repeats=1, integrator="rk4",
+                     precision="float64")
+    assert rk4["kernel"] == "lanes1"
+    two = bench_case("arm3", batch=20, steps=20, repeats=1, workers=2)
+    assert two["kernel"] == "lanes8" and two["pool_seconds"] >= two["seconds"] > 0
     for case in (fast, rk4, two):  # the time-stepping launches are part of the whole call
         assert 0 < case["kernel_seconds"] < case["seconds"]
         assert case["kernel_instance_steps_per_s"] > case["instance_steps_per_s"]
-    with pytest.raises(InputError, match="kernel"):
-        bench_case("arm3", batch=20, steps=20, repeats=1, kernel="gpu")
 
 
 def test_bench_against_mujoco_gives_both_ratios():

@@ -4,7 +4,7 @@ A :class:`Batch` holds, for N instances of one model, the initial posture, the s
 parameters K and B, and an EP schedule (postures ``ep_q`` with ramp durations T). The
 :func:`simulate` call runs the batch in a :class:`~warp_ep.scene.Scene` (ground, fall test,
 objects): it turns EP postures into rest lengths, integrates every instance in Warp kernels
-(many steps per launch), and returns a :class:`Trajectory`.
+(the engine, :mod:`warp_ep.simd`: many steps per launch), and returns a :class:`Trajectory`.
 
 On the CPU, Warp runs one launch on one thread, so ``workers > 1`` splits the batch into
 contiguous chunks run by that many processes; results are identical to one process because
@@ -21,20 +21,20 @@ import numpy as np
 
 from . import simulator as sim
 from .errors import InputError
-from .gait_rule import GaitRule, gait_struct
+from .gait_rule import GaitRule
 from .ground import Ground  # (also warp_ep.batch.Ground, as before it moved)
 from .models import Model
 from .scene import Scene
-from .simd import choose_kernel, forward_dynamics_simd, simulate_simd
+from .simd import forward_dynamics_simd, simulate_simd
 from .trajectory import Trajectory, not_recorded
 
-RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.step
+RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.status
 #: the Trajectory arrays with one entry per recorded frame; ``simulate(outputs=...)`` names
 #: the ones a caller needs, the others come back with 0 frames (no device-to-host copy)
 FRAME_OUTPUTS = ("q", "qd", "hand", "energy", "contact_force", "object_pose",
                  "object_velocity", "object_force", "hand_force", "table_force", "box_force")
 
-INTEGRATORS = {"euler": 0, "rk4": 1}
+INTEGRATORS = ("euler", "rk4")
 SPRING_MODES = {"muscle": 0, "joint": 1}
 REST_MODES = ("hold", "kinematic")
 
@@ -224,8 +224,7 @@ def simulate(batch: Batch, scene: Scene | None = None, *, duration: float = 1.0,
              dt: float = 1e-3, integrator: str = "euler", record_every: int = 10,
              device: str = "cpu", precision: str = "float32", workers: int = 1,
              max_speed: float = 1e3, settle_speed: float = 1e-2, progress: bool = False,
-             launch_steps: int | None = None, kernel: str = "auto",
-             outputs=None) -> Trajectory:
+             launch_steps: int | None = None, outputs=None) -> Trajectory:
     """Integrate every instance of ``batch`` in ``scene`` for ``duration`` seconds (dt s per
     step, a frame recorded every ``record_every`` steps); see module docstring.
 
@@ -233,10 +232,8 @@ def simulate(batch: Batch, scene: Scene | None = None, *, duration: float = 1.0,
     test (instances flagged FALLEN), the free cylinder and its table, and the solid boxes;
     None: ``Scene()``, free space without a fall test.
 
-    ``kernel``: "scalar" (one instance per thread, every feature), "simd" (the CPU fast path,
-    8 instances per thread in SIMD lanes: float32, euler, ground contact, hold times, cyclic
-    schedules, pushes and the floating origin, no gait rule, cylinder or boxes;
-    :mod:`warp_ep.simd`) or "auto" (simd where it applies).
+    The engine (:mod:`warp_ep.simd`, kernels/simd*.py) runs 8 float32 instances per thread in
+    SIMD lanes on the CPU, one per thread on CUDA, and float64 at one lane per thread.
 
     ``outputs``: the per-frame arrays to return (names from FRAME_OUTPUTS; None: all). The rest
     come back with 0 frames, shape (N, 0, ...): a sweep that scores the hand path alone skips
@@ -245,17 +242,15 @@ def simulate(batch: Batch, scene: Scene | None = None, *, duration: float = 1.0,
                        max_speed)
     outputs = check_outputs(outputs)
     scene = check_scene(scene, batch)
-    kernel = choose_kernel(kernel, batch, integrator=integrator, device=device,
-                           precision=precision, cylinder=scene.cylinder, boxes=scene.boxes)
     if workers > 1 and device == "cpu" and len(batch) > 1:
         return _simulate_parallel(batch, scene, workers, duration=duration, dt=dt,
                                   integrator=integrator, record_every=record_every,
                                   precision=precision, max_speed=max_speed,
-                                  settle_speed=settle_speed, kernel=kernel, outputs=outputs)
+                                  settle_speed=settle_speed, outputs=outputs)
     return _simulate_one(batch, scene, duration=duration, dt=dt, integrator=integrator,
                          record_every=record_every, device=device, precision=precision,
                          max_speed=max_speed, settle_speed=settle_speed, progress=progress,
-                         launch_steps=launch_steps, kernel=kernel, outputs=outputs)
+                         launch_steps=launch_steps, outputs=outputs)
 
 
 def check_scene(scene, batch: Batch) -> Scene:
@@ -320,21 +315,17 @@ def floating_origin_slide(model) -> int:
 
 def _simulate_one(batch: Batch, scene: Scene, *, duration, dt, integrator, record_every,
                   device, precision, max_speed, settle_speed, progress, launch_steps,
-                  kernel="scalar", outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
-    from .boxes import BoxContactLaw, box_struct, check_start_clear, instance_boxes
-    from .objects import object_structs
+                  outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
+    """One process: rest lengths of the EPs, then the engine (warp_ep/simd.py); statuses."""
+    from .boxes import BoxContactLaw, check_start_clear, instance_boxes
 
-    wp, K = sim.warp(), sim.kernels(precision)
-    T = K.types
     model, N = batch.model, len(batch)
     n, S, E = model.n_dof, model.n_springs, batch.ep_q.shape[1]
     steps = int(round(duration / dt))
     n_frames = steps // record_every + 1
     spring_mode = batch.spring_mode
-    ground, cylinder = scene.ground, scene.cylinder
-    box_law = scene.box_contact or BoxContactLaw()
-    boxes = instance_boxes(scene.boxes, N)
-    check_start_clear(model, batch.q_initial, boxes, box_law)
+    check_start_clear(model, batch.q_initial, instance_boxes(scene.boxes, N),
+                      scene.box_contact or BoxContactLaw())
 
     # EP postures -> rest lengths; the initial rest lengths hold (or match) the start posture.
     ep_stiffness = batch.stiffness if E == 1 else np.repeat(batch.stiffness, E, axis=0)
@@ -343,137 +334,23 @@ def _simulate_one(batch: Batch, scene: Scene, *, duration, dt, integrator, recor
                            precision=precision).reshape(N, E, S)
     rest0 = rest_lengths(model, batch.q_initial, batch.stiffness, mode=batch.rest_mode,
                          spring_mode=spring_mode, device=device, precision=precision)
-    if kernel == "simd":
-        chunk = launch_steps or (steps if not progress else max(1, min(steps, 250)))
-        bar = _progress_bar(steps, progress, f"simulate {N} x {model.name} (simd)")
-        traj = _trajectory_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
-                                record_every=record_every, max_speed=max_speed,
-                                settle_speed=settle_speed, launch_steps=chunk, scene=scene,
-                                on_launch=None if bar is None else bar.update, device=device,
-                                precision=precision, integrator=integrator, outputs=outputs)
-        if bar is not None:
-            bar.close()
-        return traj
-
-    def arr(values, dtype=T.scalar):  # per-instance arrays, in the device's layout
-        return sim.instance_array(values, dtype, device)
-
-    m = sim.upload_model(model, device, precision)
-    p = K.step.Params()
-    p.stiffness, p.damping = arr(batch.stiffness), arr(batch.damping)
-    p.ep_rest, p.ep_q = arr(ep_rest), arr(batch.ep_q)
-    p.ramp_steps = arr(batch.ramp_steps, wp.int32)
-    p.n_eps = arr(batch.n_eps, wp.int32)
-    p.switch_tol = arr(batch.switch_tol)
-    p.spring_mode = SPRING_MODES[spring_mode]
-    p.dt = T.scalar(dt)
-    p.max_speed = T.scalar(max_speed)
-    body, obj = object_structs(precision, model, N, device, cylinder, scene.table,
-                               scene.hand_contact)
-    solid_boxes, n_boxes = box_struct(precision, model, N, device, boxes, box_law)
-    p.contact = sim.contact_params(precision, ground, N, model.n_contacts, device, obj,
-                                   None if ground is None else ground.sphere_scale(model),
-                                   solid_boxes)
-    gait = batch.gait_arrays()
-    for name in ("ep_hold_steps", "cycle_start", "push_contact", "push_spring", "push_steps"):
-        setattr(p, name, arr(gait[name], wp.int32))
-    p.push_amount = arr(gait["push_amount"])
-    p.fall_body = -1 if scene.fall is None else model.dof_index(scene.fall.body)
-    p.fall_height = T.scalar(0.0 if scene.fall is None else scene.fall.height)
-    p.gait = gait_struct(batch.gait, precision, device)
-    # the floating origin moves the world under the body: not with world-fixed objects (the
-    # free cylinder, solid boxes), which would have to move with it
-    has_objects = cylinder is not None or any(len(b) for b in boxes)
-    slide = -1 if has_objects else floating_origin_slide(model)
-    p.recentre_dof = slide
-    p.recentre_span = T.scalar(RECENTRE_SPAN)
-    p.recentre_axis = T.vec3(*(model.joint_axis[slide] if slide >= 0 else (0.0, 0.0, 0.0)))
-
-    x = K.step.State()
-    x.q, x.qd = arr(batch.q_initial), arr(batch.qd_initial)
-    x.origin = wp.zeros(N, dtype=T.scalar, device=device)
-    x.rest, x.ramp_from = arr(rest0), arr(rest0)
-    x.ep_index = wp.zeros(N, dtype=wp.int32, device=device)
-    x.ramp_step = wp.zeros(N, dtype=wp.int32, device=device)
-    start = np.full((N, E), -1, dtype=np.int32)
-    start[:, 0] = 0
-    x.ep_start_step = arr(start, wp.int32)
-    x.step = wp.zeros(N, dtype=wp.int32, device=device)
-    x.status = wp.zeros(N, dtype=wp.int32, device=device)
-    x.push_left = wp.zeros(N, dtype=wp.int32, device=device)
-    x.push_fired = wp.zeros(N, dtype=wp.int32, device=device)
-    x.body = body
-
-    r = K.step.Recorder()
-    r.every, r.n_frames = int(record_every), int(n_frames)
-    nan = np.nan
-    r.q = sim.instance_zeros((N, n_frames, n), T.scalar, device, fill=nan)
-    r.qd = sim.instance_zeros((N, n_frames, n), T.scalar, device, fill=nan)
-    r.hand = sim.instance_zeros((N, n_frames, 3), T.scalar, device, fill=nan)
-    r.energy = sim.instance_zeros((N, n_frames), T.scalar, device, fill=nan)
-    r.contact_force = sim.instance_zeros((N, n_frames, model.n_contacts), T.scalar, device,
-                                         fill=nan)
-    r.object_pose = sim.instance_zeros((N, n_frames, 7), T.scalar, device, fill=nan)
-    r.object_velocity = sim.instance_zeros((N, n_frames, 6), T.scalar, device, fill=nan)
-    r.hand_force = sim.instance_zeros((N, n_frames, 3), T.scalar, device, fill=nan)
-    r.object_force = sim.instance_zeros((N, n_frames, obj.n_shapes), T.scalar, device,
-                                        fill=nan)
-    r.table_force = sim.instance_zeros((N, n_frames), T.scalar, device, fill=nan)
-    r.box_force = sim.instance_zeros((N, n_frames, n_boxes), T.scalar, device, fill=nan)
-
-    w = K.step.Work()
-    for name in ("q_stage", "qd_stage", "qdd", "sum_v", "sum_a"):
-        setattr(w, name, sim.instance_zeros((N, n), T.scalar, device))
-    s = sim.make_scratch(precision, N, n, device)
-
-    sim.launch(K.step.record_initial, N, [m, p, x, r, s], device)
     # One launch runs many steps; several launches only to show progress on long runs.
     chunk = launch_steps or (steps if not progress else max(1, min(steps, 250)))
     bar = _progress_bar(steps, progress, f"simulate {N} x {model.name}")
-    done = 0
-    while done < steps:
-        k = min(chunk, steps - done)
-        sim.launch(K.step.simulate, N,
-                   [m, p, x, r, w, s, int(k), INTEGRATORS[integrator]], device)
-        done += k
-        if bar is not None:
-            wp.synchronize_device(device)
-            bar.update(k)
-    if bar is not None:
-        bar.close()
-
-    status = x.status.numpy().astype(np.int8)
-    qd_final = sim.to_numpy(x.qd)
-    ramp_done = (x.ep_index.numpy() == batch.n_eps - 1) & \
-        (x.ramp_step.numpy() >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
-    settled = (status == RUNNING) & ramp_done & (np.abs(qd_final).max(axis=1) < settle_speed)
-    status[settled] = SETTLED
-    frames = {name: sim.to_numpy(getattr(r, name)) if name in outputs else
-              not_recorded(N, *getattr(r, name).shape[2:], dtype=np.dtype(precision))
-              for name in FRAME_OUTPUTS}
-    return Trajectory(
-        model_name=model.name, dt=dt, record_every=int(record_every),
-        t=np.arange(n_frames) * dt * record_every, **frames, status=status,
-        ep_start_step=sim.to_numpy(x.ep_start_step), ep_rest_length=ep_rest,
-        initial_rest_length=rest0, precision=precision, device=device, integrator=integrator)
-
-
-def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, max_speed,
-                     settle_speed, launch_steps, scene: Scene, on_launch=None, device="cpu",
-                     precision="float32", integrator="euler",
-                     outputs=frozenset(FRAME_OUTPUTS)) -> Trajectory:
-    """_simulate_one's result computed by the lane kernels (warp_ep/simd.py)."""
     fall = scene.fall
-    out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt, record_every=record_every,
-                        max_speed=max_speed, launch_steps=launch_steps, ground=scene.ground,
-                        fall_body=None if fall is None else fall.body,
-                        fall_height=0.0 if fall is None else fall.height,
-                        cylinder=scene.cylinder, table=scene.table,
-                        hand_contact=scene.hand_contact, boxes=scene.boxes,
-                        box_contact=scene.box_contact, on_launch=on_launch, device=device,
-                        precision=precision, integrator=integrator, outputs=outputs)
-    N, n_frames = len(batch), steps // record_every + 1
-    model = batch.model
+    try:
+        out = simulate_simd(batch, ep_rest, rest0, steps=steps, dt=dt,
+                            record_every=record_every, max_speed=max_speed, launch_steps=chunk,
+                            ground=scene.ground, fall_body=None if fall is None else fall.body,
+                            fall_height=0.0 if fall is None else fall.height,
+                            cylinder=scene.cylinder, table=scene.table,
+                            hand_contact=scene.hand_contact, boxes=scene.boxes,
+                            box_contact=scene.box_contact,
+                            on_launch=None if bar is None else bar.update, device=device,
+                            precision=precision, integrator=integrator, outputs=outputs)
+    finally:
+        if bar is not None:
+            bar.close()
     status = out["status"].astype(np.int8)
     ramp_done = (out["ep_index"] == batch.n_eps - 1) & \
         (out["ramp_step"] >= batch.ramp_steps[np.arange(N), batch.n_eps - 1])
@@ -481,7 +358,7 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         (np.abs(out["qd_final"]).max(axis=1) < settle_speed)
     status[settled] = SETTLED
 
-    def nan(name, *shape):  # the cylinder's and boxes' frames (NaN in runs without them)
+    def scene_frames(name, *shape):  # the cylinder's and boxes' frames (NaN in runs without)
         if name in out:
             shape = out[name].shape[2:]
             if name in outputs:
@@ -494,9 +371,10 @@ def _trajectory_simd(batch: Batch, ep_rest, rest0, *, steps, dt, record_every, m
         model_name=model.name, dt=dt, record_every=int(record_every),
         t=np.arange(n_frames) * dt * record_every, q=out["q"], qd=out["qd"], hand=out["hand"],
         energy=out["energy"], contact_force=out["contact_force"],
-        object_pose=nan("object_pose", 7), object_velocity=nan("object_velocity", 6),
-        object_force=nan("object_force", 0), hand_force=nan("hand_force", 3),
-        table_force=nan("table_force"), box_force=nan("box_force", 0),
+        object_pose=scene_frames("object_pose", 7),
+        object_velocity=scene_frames("object_velocity", 6),
+        object_force=scene_frames("object_force", 0), hand_force=scene_frames("hand_force", 3),
+        table_force=scene_frames("table_force"), box_force=scene_frames("box_force", 0),
         status=status,
         ep_start_step=out["ep_start_step"], ep_rest_length=ep_rest, initial_rest_length=rest0,
         precision=precision, device=device, integrator=integrator)

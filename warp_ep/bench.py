@@ -12,9 +12,8 @@ With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` 
 (:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
 against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
 rollout records the state of every step; warp_ep records only the final frame here.
-``kernel`` picks the kernel (``auto``: the lane fast path of :mod:`warp_ep.simd` where it
-applies and was measured faster, e.g. the fixed-base humanoid in float32 with Euler on the CPU;
-else the scalar kernel). Besides the whole call, ``kernel_seconds`` times only the time-stepping
+The result names the engine's configuration that ran (``kernel``: ``lanes8`` for 8 instances
+per thread in SIMD lanes, ``lanes1`` for one per thread). Besides the whole call, ``kernel_seconds`` times only the time-stepping
 launches (device synchronised before and after each), so that ``kernel_instance_steps_per_s``
 separates the kernel's rate from the set-up (rest lengths, uploads, read-back, energy of the
 recorded frames), which dominates short GPU runs. With ``vs_mujoco``, ``ratio`` sets the whole
@@ -37,7 +36,7 @@ from . import simulator as sim
 from .batch import Batch, simulate
 from .models import get_model
 from .scene import Ground, Scene
-from .simd import choose_kernel
+from .simd import default_width
 
 
 def bench_batch(model, batch: int, seed: int = 0) -> Batch:
@@ -55,20 +54,20 @@ def bench_scene(model) -> Scene:
 
 def _timed_run(args) -> tuple[float, float]:
     """(seconds of the whole simulate call, seconds of its time-stepping launches)."""
-    model_name, batch_slice, steps, dt, precision, integrator, device, kernel = args
+    model_name, batch_slice, steps, dt, precision, integrator, device = args
     model = get_model(model_name)
     batch = bench_batch(model, batch_slice[1] - batch_slice[0], seed=batch_slice[0])
     with _kernel_timer(device) as kernel_times:
         t0 = time.perf_counter()
         simulate(batch, bench_scene(model), duration=steps * dt, dt=dt, record_every=steps,
-                 precision=precision, integrator=integrator, device=device, kernel=kernel)
+                 precision=precision, integrator=integrator, device=device)
         seconds = time.perf_counter() - t0
     return seconds, sum(kernel_times)
 
 
 @contextmanager
 def _kernel_timer(device: str):
-    """Collects the wall time of every ``simulate`` kernel launch (scalar or lane kernel) made
+    """Collects the wall time of every ``simulate`` kernel launch (the engine's time step) made
     through simulator.launch inside the block; the device is synchronised around each."""
     wp = sim.warp()
     launch, times = sim.launch, []
@@ -92,18 +91,16 @@ def _kernel_timer(device: str):
 def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *,
                device: str = "cpu", workers: int = 1, precision: str = "float32",
                integrator: str = "euler", dt: float = 1e-3, repeats: int = 3,
-               vs_mujoco: bool = False, kernel: str = "auto") -> dict:
-    """One benchmark case as a JSON-ready dict; ``kernel`` as in :func:`warp_ep.batch.simulate`
-    (the result names the kernel that ran)."""
+               vs_mujoco: bool = False) -> dict:
+    """One benchmark case as a JSON-ready dict."""
     model = get_model(model_name)
-    kernel = choose_kernel(kernel, bench_batch(model, 1), integrator=integrator, device=device,
-                           precision=precision)
+    kernel = f"lanes{default_width(device, precision)}"
     if workers > 1 and device == "cpu":
         bounds = np.linspace(0, batch, workers + 1).astype(int)
         jobs = [(model_name, (int(bounds[k]), int(bounds[k + 1])), steps, dt, precision,
-                 integrator, device, kernel) for k in range(workers)]
+                 integrator, device) for k in range(workers)]
         ctx = multiprocessing.get_context("spawn")
-        warm_up = (model_name, (0, 8), 10, dt, precision, integrator, device, kernel)
+        warm_up = (model_name, (0, 8), 10, dt, precision, integrator, device)
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_timed_run,
                                  initargs=(warm_up,)) as pool:  # every worker compiles / loads
             times, pool_times = [], []
@@ -113,7 +110,7 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
                 times.append(tuple(max(column) for column in zip(*runs)))  # the slowest
                 pool_times.append(time.perf_counter() - t0)
     else:
-        job = (model_name, (0, batch), steps, dt, precision, integrator, device, kernel)
+        job = (model_name, (0, batch), steps, dt, precision, integrator, device)
         _timed_run((*job[:2], 10, *job[3:]))  # compile and warm up
         times = [_timed_run(job) for _ in range(repeats)]
     elapsed = statistics.median(t[0] for t in times)
@@ -152,14 +149,14 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
 
 
 def run_bench(models, batches, steps, *, device, workers, precision, integrator, vs_mujoco,
-              repeats, kernel="auto", echo=print) -> list[dict]:
+              repeats, echo=print) -> list[dict]:
     results = []
     for model_name in models:
         for batch in batches:
             for w in workers:
                 res = bench_case(model_name, batch, steps, device=device, workers=w,
                                  precision=precision, integrator=integrator, repeats=repeats,
-                                 vs_mujoco=vs_mujoco, kernel=kernel)
+                                 vs_mujoco=vs_mujoco)
                 echo(json.dumps(res))
                 results.append(res)
     return results

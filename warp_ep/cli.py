@@ -201,12 +201,8 @@ def _walk_options(fn):
               help="JSON file of walking parameters (or a walk-search result) to start from")
 @click.option("--run", "running", is_flag=True, help="start from RUN_PARAMS (a stronger push: "
               "running with a flight phase) instead of the walking defaults")
-@click.option("--kernel", type=click.Choice(["auto", "scalar", "simd"]), default="auto",
-              show_default=True,
-              help="as for bench; auto with --run takes the scalar kernel, on which RUN_PARAMS "
-                   "were searched (their flight phases are round-off sensitive: docs/walking.md)")
 def walk(duration, dt, device, out, picture, precision, record_every, params_file, running,
-         kernel, **params):
+         **params):
     """Walk the planar humanoid (four gait EPs per cycle switched on phase time and foot
     contact, state-dependent leg EPs from the balance rule, push-off at touchdown) and write a
     run folder with contact forces; prints the gait measures of every walker. Defaults: the
@@ -229,10 +225,8 @@ def walk(duration, dt, device, out, picture, precision, record_every, params_fil
         for name, text in params.items():
             if text is not None:
                 values[name] = np.atleast_1d(_floats(text, name))
-        if running and kernel == "auto":
-            kernel = "scalar"
         run = run_walk(values, duration=duration, dt=dt, device=device,
-                       record_every=record_every, precision=precision, kernel=kernel)
+                       record_every=record_every, precision=precision)
 
         def draw(folder):
             from .render import strobe
@@ -419,12 +413,10 @@ def export_mjcf(model_name, out, dt, integrator):
 @click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32")
 @click.option("--integrator", type=click.Choice(["euler", "rk4"]), default="euler")
 @click.option("--repeats", type=int, default=3, show_default=True)
-@click.option("--kernel", type=click.Choice(["auto", "scalar", "simd"]), default="auto",
+@click.option("--kernel", type=click.Choice(["auto", "simd"]), default="auto",
               show_default=True,
-              help="scalar (one instance per thread, every feature), simd (the lane kernel: "
-                   "8 instances per thread in SIMD lanes on the CPU, one per thread on CUDA; "
-                   "float32, euler, ground contact, walking; no cylinder or boxes), auto (simd "
-                   "where it applies and is faster)")
+              help="accepted for older command lines: there is one engine (8 instances per "
+                   "thread in SIMD lanes on the CPU, one per thread on CUDA)")
 @click.option("--vs-mujoco", is_flag=True,
               help="also time MuJoCo on the exported MJCF (mujoco.rollout on cpu, "
                    "MuJoCo Warp on cuda)")
@@ -436,7 +428,7 @@ def bench(models, batches, steps, device, workers, precision, integrator, repeat
 
     try:
         run_bench(models, batches, steps, device=device, workers=workers, precision=precision,
-                  integrator=integrator, vs_mujoco=vs_mujoco, repeats=repeats, kernel=kernel,
+                  integrator=integrator, vs_mujoco=vs_mujoco, repeats=repeats,
                   echo=click.echo)
     except WarpEPError as err:
         _fail(err)

@@ -83,29 +83,3 @@ def build_gait_rule(model: Model, stance, switch_foot, target, gain) -> GaitRule
         stance=np.asarray(stance, dtype=np.int32), switch_foot=np.asarray(switch_foot,
                                                                           dtype=np.int32),
         target=np.asarray(target, dtype=float), gain=np.asarray(gain, dtype=float))
-
-
-def gait_struct(rule: GaitRule | None, precision: str, device: str):
-    """The kernels' Gait struct (``enabled = 0`` and empty arrays without a rule)."""
-    wp, K = sim.warp(), sim.kernels(precision)
-    T = K.types
-    g = K.gait.Gait()
-    g.enabled = 0 if rule is None else 1
-    if rule is None:
-        g.dof = wp.zeros(8, dtype=wp.int32, device=device)
-        g.spring = wp.zeros(7, dtype=wp.int32, device=device)
-        g.fit = wp.zeros((7, 3), dtype=T.scalar, device=device)
-        g.foot_body = wp.zeros(2, dtype=wp.int32, device=device)
-        g.foot_contact = wp.zeros((2, 2), dtype=wp.int32, device=device)
-        g.stance = wp.zeros((1, 1), dtype=wp.int32, device=device)
-        g.switch_foot = wp.full((1, 1), -1, dtype=wp.int32, device=device)
-        g.target = wp.zeros((1, 1, len(TARGETS)), dtype=T.scalar, device=device)
-        g.gain = wp.zeros((1, len(GAINS)), dtype=T.scalar, device=device)
-        g.memory = wp.zeros((1, 4), dtype=T.scalar, device=device)
-        return g
-    for name in ("dof", "spring", "foot_body", "foot_contact", "stance", "switch_foot"):
-        setattr(g, name, sim.to_device(getattr(rule, name), wp.int32, device))
-    for name in ("fit", "target", "gain"):
-        setattr(g, name, sim.to_device(getattr(rule, name), T.scalar, device))
-    g.memory = wp.zeros((len(rule.target), 4), dtype=T.scalar, device=device)
-    return g

@@ -1,15 +1,16 @@
-"""Host side of the CPU SIMD fast path (kernels/lanes.py, simd.py, simd_step.py).
+"""Host side of the engine: the lane kernels (kernels/lanes.py, simd*.py) set up and run.
 
-``simulate(batch, kernel=...)`` picks the kernel: ``"scalar"`` (one instance per Warp thread,
-every feature), ``"simd"`` (W = 8 instances per thread in SIMD lanes; float32, semi-implicit
-Euler, CPU, ground contact and fall detection, EP hold times, cyclic schedules, push-offs, the
-walking balance rule and the floating origin, but no cylinder / boxes) or ``"auto"`` (``"simd"``
-where :func:`unsupported_reason` finds nothing against it, else ``"scalar"``).
+One source of physics, generated per (lane width, precision, frame, integrator, scene): W = 8
+float32 instances per thread in SIMD lanes on the CPU, one per thread on CUDA, and float64 at
+one lane per thread on either (:func:`default_width`); the one-lane time step takes the ABA in
+link coordinates where the model allows it (:func:`uses_link_frame`); runs with the free
+cylinder or solid boxes take the kernels built with them (kernels/simd_objects.py).
 
 Layout: the kernels index lane arrays ``[group, ...]``, each element one number of W
 instances. :func:`to_lanes` pads the batch to a multiple of W with copies of instance 0 (finite,
 harmless work) and moves the instance axis innermost; :func:`from_lanes` undoes it and drops
-the padding, so padded lanes are never written out.
+the padding, so padded lanes are never written out. The cylinder's and boxes' arrays are
+instance-major, padded the same way.
 """
 
 from __future__ import annotations
@@ -18,47 +19,13 @@ import numpy as np
 
 from . import simulator as sim
 from .boxes import BoxContactLaw, box_struct, instance_boxes
-from .errors import InputError
 from .gait_rule import TARGETS
 from .trajectory import not_recorded
 
-KERNELS = ("auto", "scalar", "simd")
 DEFAULT_WIDTH = 8  # AVX2 / AVX-512 registers hold 8 float32; width 16 spills (docs/performance.md)
 CUDA_WIDTH = 1  # on a GPU every thread is a lane already: one instance per thread
 FLOAT64_WIDTH = 1  # float64 (verification runs) at one lane per thread on either device
 NUMPY_REALS = {"float32": np.float32, "float64": np.float64}
-
-
-def check_kernel(kernel: str) -> str:
-    if kernel not in KERNELS:
-        raise InputError("kernel", kernel, f"must be one of {list(KERNELS)}")
-    return kernel
-
-
-def unsupported_reason(batch, *, integrator, device, precision, ground=None, fall_body=None,
-                       cylinder=None, boxes=None) -> str | None:
-    """Why the SIMD path cannot run this simulation (None: it can)."""
-    checks = [
-    ]
-    for failed, reason in checks:
-        if failed:
-            return reason
-    return None
-
-
-def choose_kernel(kernel: str, batch, **options) -> str:
-    """"scalar" or "simd" for ``kernel``; an explicit "simd" that cannot run is an error.
-    "auto" takes the lane kernel wherever it can run, on the CPU and on CUDA alike: it is the
-    faster of the two on both (docs/performance.md)."""
-    check_kernel(kernel)
-    if kernel == "scalar":
-        return kernel
-    reason = unsupported_reason(batch, **options)
-    if reason is None:
-        return "simd"
-    if kernel == "simd":
-        raise InputError("kernel", kernel, f"the SIMD path does not support {reason}")
-    return "scalar"
 
 
 def to_lanes(values, width: int, dtype=np.float32) -> np.ndarray:
@@ -312,9 +279,9 @@ def _joint_rot_identity(model, device: str):
 
 
 def lane_contact(K, ground, model, N: int, device: str = "cpu"):
-    """The LaneContact struct of a :class:`warp_ep.batch.Ground` (None: no contact), with
-    fresh anchors for N instances (as simulator.contact_params for the scalar kernel)."""
-    wp, L = sim.warp(), K.lanes
+    """The LaneContact struct of a :class:`warp_ep.ground.Ground` (None: no contact), with
+    fresh anchors for N instances."""
+    L = K.lanes
     c = K.simd.LaneContact()
     c.enabled = 0 if ground is None else 1
     normal = np.array([0.0, 0.0, 1.0]) if ground is None else np.asarray(ground.normal, float)
@@ -335,7 +302,7 @@ def lane_contact(K, ground, model, N: int, device: str = "cpu"):
 
 def lane_gait(K, rule, N: int, device: str = "cpu"):
     """The LaneGait struct of a :class:`warp_ep.gait_rule.GaitRule` for N instances (None:
-    ``enabled = 0``), as gait_rule.gait_struct for the scalar kernel: the model's indices and
+    ``enabled = 0``): the model's indices and
     fits shared, the per-phase arrays in lanes, the kinematics memory zeroed."""
     wp, L = sim.warp(), K.lanes
     g = K.gait.LaneGait()

@@ -244,11 +244,9 @@ def child_flags(parent) -> tuple[np.ndarray, np.ndarray]:
     return has_children, first_child
 
 
-def make_scratch(precision: str, rows: int, n_dof: int, device: str,
-                 kinematics_only: bool = False):
-    """Per-(instance, body) working memory of the dynamics for ``rows`` instances, in the
-    device's layout. ``kinematics_only``: the poses and motion subspaces alone (what the
-    statics kernels use); the dynamics' arrays are left empty, which no such kernel reads."""
+def make_scratch(precision: str, rows: int, n_dof: int, device: str):
+    """A posture's kinematics (body rotations, origins, motion subspaces) for ``rows``
+    instances, in the device's layout: the statics and planning kernels' working memory."""
     K = kernels(precision)
     T = K.types
     s = K.structs.Scratch()
@@ -256,57 +254,7 @@ def make_scratch(precision: str, rows: int, n_dof: int, device: str,
     s.rot = instance_zeros(shape, T.mat33, device)
     s.pos = instance_zeros(shape, T.vec3, device)
     s.motion = instance_zeros(shape, T.vec6, device)
-    if kinematics_only:  # (a 6x6 articulated inertia per body would be half of the memory)
-        shape = (0, 0)
-    s.vel = instance_zeros(shape, T.vec6, device)
-    s.bias_acc = instance_zeros(shape, T.vec6, device)
-    s.art_inertia = instance_zeros(shape, T.mat66, device)
-    s.art_force = instance_zeros(shape, T.vec6, device)
-    s.u_vec = instance_zeros(shape, T.vec6, device)
-    s.d_inv = instance_zeros(shape, T.scalar, device)
-    s.u_scalar = instance_zeros(shape, T.scalar, device)
-    s.acc = instance_zeros(shape, T.vec6, device)
-    s.f_ext = instance_zeros(shape, T.vec6, device)
-    s.tau = instance_zeros(shape, T.scalar, device)
     return s
-
-
-def contact_params(precision: str, ground, rows: int, n_contacts: int, device: str,
-                   obj=None, sphere_scale=None, boxes=None):
-    """The kernels' Contact struct from a :class:`warp_ep.batch.Ground` (None: no contact),
-    with fresh stiction anchors for ``rows`` instances; ``obj`` the ObjectContact struct of
-    the free cylinder (None: none, see :func:`warp_ep.objects.object_structs`);
-    ``sphere_scale`` (n_contacts,) the per-sphere factor on the contact constants (None: 1);
-    ``boxes`` the BoxContact struct of the static boxes (None: none,
-    :func:`warp_ep.boxes.box_struct`)."""
-    wp, K = warp(), kernels(precision)
-    T = K.types
-    c = K.contacts.Contact()
-    c.enabled = 0 if ground is None else 1
-    g = ground
-    normal = np.array([0.0, 0.0, 1.0]) if g is None else np.asarray(g.normal, dtype=float)
-    c.normal = T.vec3(*(normal / np.linalg.norm(normal)))
-    values = (0.0,) * 6 if g is None else (g.offset, g.stiffness, g.damping, g.friction,
-                                           g.tangential_stiffness, g.tangential_damping)
-    (c.offset, c.stiffness, c.damping, c.friction, c.tangential_stiffness,
-     c.tangential_damping) = (T.scalar(v) for v in values)
-    shape = (rows, n_contacts)
-    c.anchor = instance_zeros(shape, T.vec3, device)
-    c.anchored = instance_zeros(shape, wp.int32, device)
-    c.normal_force = instance_zeros(shape, T.scalar, device)
-    scale = np.ones(n_contacts) if sphere_scale is None else np.asarray(sphere_scale, float)
-    c.sphere_scale = to_device(scale, T.scalar, device)
-    if obj is None:
-        from .objects import object_structs
-
-        obj = object_structs(precision, None, rows, device, None, None, None)[1]
-    c.obj = obj
-    if boxes is None:
-        from .boxes import box_struct
-
-        boxes = box_struct(precision, None, rows, device)[0]
-    c.boxes = boxes
-    return c
 
 
 def numpy_dtype(precision: str):
@@ -320,11 +268,11 @@ def launch(kernel, dim: int, inputs: list, device: str) -> None:
 def postures_kernel_call(model: Model, kernel_name: str, q: np.ndarray, *, device: str,
                          precision: str, extra: tuple = (), out_shape=None, out_dtype=None):
     """Run one of the statics kernels over a (M, n) batch of postures; returns NumPy."""
-    wp, K = warp(), kernels(precision)
+    K = kernels(precision)
     q = np.asarray(q, dtype=numpy_dtype(precision)).reshape(-1, model.n_dof)
     rows = q.shape[0]
     m = upload_model(model, device, precision)
-    s = make_scratch(precision, rows, model.n_dof, device, kinematics_only=True)
+    s = make_scratch(precision, rows, model.n_dof, device)
     q_dev = instance_array(q, K.types.scalar, device)
     out = instance_zeros(out_shape(rows), out_dtype or K.types.scalar, device)
     launch(getattr(K.statics, kernel_name), rows, [m, q_dev, *extra, s, out], device)

@@ -268,18 +268,15 @@ def strides_with_flight(contacts: np.ndarray, frame_dt: float,
 def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk",
              duration: float = 12.0, dt: float = 1e-3, record_every: int = 10,
              device: str = "cpu", precision: str = "float32", workers: int = 1,
-             ground: Ground | None = None, progress: bool = False,
-             kernel: str = "auto") -> WalkRun:
-    """Simulate and score N walkers; ``kernel`` as for :func:`warp_ep.batch.simulate` (on
-    the CPU "auto" is the SIMD fast path for float32)."""
+             ground: Ground | None = None, progress: bool = False) -> WalkRun:
+    """Simulate and score N walkers."""
     model = get_model(model) if isinstance(model, str) else model
     batch = walk_batch(model, params or {}, dt=dt)
     hip_height = float(model.meta.get("hip_height_m", 0.53 * 1.75))
     # a walker whose pelvis drops to 60 % of its standing hip height has fallen
     scene = Scene(ground=ground or Ground(), fall=FallTest("pelvis", 0.6 * hip_height))
     traj = simulate(batch, scene, duration=duration, dt=dt, record_every=record_every,
-                    device=device, precision=precision, workers=workers, progress=progress,
-                    kernel=kernel)
+                    device=device, precision=precision, workers=workers, progress=progress)
     angles = np.degrees(traj.q[:, :, [model.dof_index(f"r_{j}") for j in
                                        ("hip", "knee", "ankle")]])
     contacts = foot_contacts(model, traj)
@@ -294,5 +291,5 @@ def run_walk(params: dict | None = None, *, model: Model | str = "humanoid-walk"
     scores["status"] = traj.status
     options = dict(duration=duration, dt=dt, record_every=record_every, device=device,
                    precision=precision, workers=workers, ground=vars(scene.ground),
-                   fall_body=scene.fall.body, fall_height=scene.fall.height, kernel=kernel)
+                   fall_body=scene.fall.body, fall_height=scene.fall.height)
     return WalkRun(model, batch, traj, scores, options)
