@@ -3,10 +3,13 @@ times, cyclic schedules, push-offs, the floating origin and the walking balance 
 the scalar kernel on the same batches.
 
 Tolerances: both float32 paths round differently (the lane path has fused multiply-adds and
-polynomial sin / cos), so q is compared with the scalar float64 path, and the lane path's error
-is held to a small multiple of the scalar float32 path's own error against float64; discrete
-events (EP start steps, status, the frames where a lane stopped) must agree with the scalar
-float32 path exactly."""
+polynomial sin / cos), so q is compared with the scalar float64 path. Without ground contact
+the lane path's error is held to a small multiple of the scalar float32 path's own error
+against float64, and discrete events (EP start steps, status) must agree with the scalar
+float32 path exactly. On the ground, trajectories are compared only until the feet first
+touch it: every impact amplifies round-off, differently on every CPU (AVX2 or AVX-512, FMA
+contraction), so after it the runs are compared by the statistics of what the walkers do
+(tests/walk_stats.py)."""
 
 from dataclasses import replace
 
@@ -15,9 +18,10 @@ import numpy as np
 from warp_ep import plan
 from warp_ep.batch import FALLEN, RUNNING, Batch, Ground, simulate
 from warp_ep.models import get_model
-from warp_ep.scores.gait import heel_strikes
 from warp_ep.simd import choose_kernel, simulate_simd
-from warp_ep.walk import WALK_PARAMS, foot_contacts, run_walk, walk_batch
+from warp_ep.walk import run_walk, walk_batch
+
+from walk_stats import assert_same_gait, assert_same_until_contact, perturbed_walkers
 
 ARM = get_model("arm3")
 WALKER = get_model("humanoid-walk")
@@ -70,23 +74,37 @@ STAND = dict(dt=5e-4, record_every=20, ground=Ground(), fall_body="pelvis", fall
 
 
 def test_push_offs_fire_and_fall_like_the_scalar_path():
-    """2 s: the hold-time cycle advances at the same steps, the pushes tip the walkers with the
-    larger pushes over (FALLEN as in the scalar path), and before the first fall q stays
-    within float32 round-off of the float64 path. The impacts (touchdowns, the fall) are
-    sensitive to rounding, as in test_simd's standing walker, so the bound is twice the scalar
-    float32 path's own error, and the frame where a fallen walker's pelvis crosses the fall
-    height may differ by one (10 ms; the two float32 paths do differ there by one)."""
+    """11 standing walkers, pushes of 0-10 mm, 2 s, against the scalar float64 path. Until the
+    feet land (they start 2 mm above the floor, 10 ms) q and qd are held to float32 round-off
+    (measured 1.0e-5 rad and 2.4e-3 rad/s for both float32 paths; bounds three times that).
+    After the landing the contacts amplify round-off, as in walking, so the runs are compared
+    by what the pushes do: which walkers they tip over (the three smallest pushes stand, the
+    rest fall, in both paths), when (the first frame after a fallen walker's pelvis crossed the
+    fall height, a 10 ms frame: within one frame per walker and half a frame on average;
+    measured equal in 10 round-off realizations of both float32 paths, and a 10 % larger push
+    falls 1-6 frames earlier), and the hold-time cycle (EP start steps, where set well before
+    the walker fell, equal)."""
     batch = standing_pushers()
-    fast, ref32, ref64 = three_paths(batch, duration=2.0, **STAND)
-    assert (ref32.status[:3] == 0).all() and (ref32.status[4:] == FALLEN).all()
-    assert np.array_equal(fast.status, ref32.status)
-    assert np.array_equal(fast.ep_start_step, ref32.ep_start_step)
-    fall_frame = {name: np.isnan(run.q[:, :, 0]).argmax(axis=1)
-                  for name, run in (("fast", fast), ("32", ref32), ("64", ref64))}
-    assert np.abs(fall_frame["fast"] - fall_frame["32"]).max() <= 1
-    upright = slice(0, fall_frame["64"][ref64.status == FALLEN].min() - 1)
-    error = np.abs(fast.q[:, upright] - ref64.q[:, upright]).max()
-    assert error <= 2 * np.abs(ref32.q[:, upright] - ref64.q[:, upright]).max() + 1e-4
+    start = {**STAND, "record_every": 1}
+    fast = simulate(batch, kernel="simd", duration=0.02, **start)
+    ref = simulate(batch, kernel="scalar", precision="float64", duration=0.02, **start)
+    assert_same_until_contact(fast, ref, q_tolerance=3e-5, qd_tolerance=7.5e-3)
+    fast = simulate(batch, kernel="simd", duration=2.0, **STAND)
+    ref = simulate(batch, kernel="scalar", precision="float64", duration=2.0, **STAND)
+    assert (ref.status[:3] == RUNNING).all() and (ref.status[3:] == FALLEN).all()
+    assert np.array_equal(fast.status, ref.status)
+    fell = ref.status == FALLEN
+    fall, fall_ref = (np.isnan(run.q[:, :, 0]).argmax(axis=1) for run in (fast, ref))
+    assert fall_ref[fell].max() < len(ref.t) - 2  # no fall at the end of the run
+    shift = np.abs(fall - fall_ref)[fell]
+    assert shift.max() <= 1 and shift.mean() <= 0.5, fall - fall_ref
+    # the schedule runs on hold times alone; a switch in the last frames before a fall may
+    # happen in one path only
+    last = np.where(fell, (fall_ref - 2) * STAND["record_every"], np.iinfo(np.int64).max)
+    before = (ref.ep_start_step < last[:, None]) & (fast.ep_start_step < last[:, None])
+    assert before.sum() >= 0.9 * before.size
+    assert np.array_equal(fast.ep_start_step[before], ref.ep_start_step[before])
+
     unpushed = simulate(replace(batch, push_amount=np.zeros(len(batch))), kernel="simd",
                         duration=2.0, **STAND)
     assert (unpushed.status == 0).all()  # without the pushes every walker stands
@@ -116,61 +134,26 @@ def test_the_floating_origin_on_lanes():
     assert np.abs(fast.hand - ref32.hand).max() < 1e-4
 
 
-def perturbed_walkers(N=11, seed=1):
-    """The shipped walking parameters (stage 9, sweeps/walk_defaults.json) in instance 0, the
-    others with start speed, foot placement gain, swing angle and push perturbed by ~3 % and
-    shorter least swing times (down to 80 ms), so that their reach phases end on the swing
-    foot's touchdown rather than on time."""
-    rng = np.random.default_rng(seed)
-    params = {k: WALK_PARAMS[k][0] * (1 + 0.03 * rng.standard_normal(N))
-              for k in ("speed0", "c_d", "swing_hip", "push")}
-    params["min_swing_time"] = np.linspace(WALK_PARAMS["min_swing_time"][0], 0.08, N)
-    for name, values in params.items():
-        values[0] = WALK_PARAMS[name][0]
-    return params
-
-
 def test_walking_with_the_balance_rule_matches_the_scalar_path():
-    """11 walkers (not a multiple of 8), 3 s at dt = 0.5 ms: all walk on both paths; the same
-    step count, heel strikes within one 10 ms frame of the scalar float32 path's; EP start
-    steps (phase changes on phase time and on touchdown) equal to the scalar float32 path's
-    where that path and the float64 one agree, within 8 steps (4 ms) elsewhere: a touchdown
-    is a threshold crossing of a foot falling ~0.25 mm per step, which float32 round-off moves
-    by a few steps (the scalar float32 and float64 paths differ by up to 5). q against the
-    float64 path over the first second: every impact (the drop onto the feet, each
-    touchdown) amplifies round-off, in either float32 path at random, so the lane path's RMS
-    error per walker is held to twice the scalar float32 path's largest, its median to twice
-    the scalar float32 path's median, and its largest error to twice the scalar float32
-    path's largest."""
-    params = perturbed_walkers()
-    run = dict(duration=3.0, dt=5e-4, record_every=20)
+    """16 walkers (two lane groups), the walking schedule with the balance rule and the
+    push-offs, against the scalar float64 path. Until the first contact (the walkers start
+    2 mm above the floor and touch it after 5.5 ms) the motion is smooth and q, qd are held to
+    float32 round-off: measured 5.5e-6 rad and 1.9e-3 rad/s for both float32 paths (the light
+    bodies' large, balancing spring forces), bounds three to four times that. After it every
+    touchdown amplifies round-off, differently on every CPU, so 4 s of walking are compared
+    by their gait statistics (tests/walk_stats.py: status, steps, speed, cadence, stance
+    fraction, stride length, ankle RMSE, pelvis height; tolerances about three times the
+    largest difference between the scalar float32 and float64 paths)."""
+    params = perturbed_walkers(16)
+    start = dict(duration=0.01, dt=5e-4, record_every=1, model=WALKER)
+    fast = run_walk(params, kernel="simd", **start).trajectory
+    ref = run_walk(params, kernel="scalar", precision="float64", **start).trajectory
+    assert_same_until_contact(fast, ref, q_tolerance=2e-5, qd_tolerance=6e-3)
+    run = dict(duration=4.0, dt=5e-4, record_every=20, model=WALKER)
     fast = run_walk(params, kernel="simd", **run)
-    ref32 = run_walk(params, kernel="scalar", **run)
-    ref64 = run_walk(params, kernel="scalar", precision="float64", **run)
-    assert (ref32.trajectory.status == RUNNING).all()
-    assert np.array_equal(fast.trajectory.status, ref32.trajectory.status)
-    assert np.array_equal(fast.scores["steps"], ref32.scores["steps"])
-    assert ref32.scores["steps"].min() >= 7
-    feet_fast = foot_contacts(fast.model, fast.trajectory)
-    feet_ref = foot_contacts(ref32.model, ref32.trajectory)
-    for i in range(len(feet_ref)):
-        for foot in range(2):
-            strikes = heel_strikes(feet_fast[i, :, foot])
-            expected = heel_strikes(feet_ref[i, :, foot])
-            assert len(strikes) == len(expected) and np.abs(strikes - expected).max() <= 1
-    start = fast.trajectory.ep_start_step
-    start32, start64 = ref32.trajectory.ep_start_step, ref64.trajectory.ep_start_step
-    assert len(np.unique(start32[:, 1])) > 5  # the touchdowns differ between walkers
-    robust = (start32 == start64).all(axis=1)
-    assert robust.sum() >= 6 and np.array_equal(start[robust], start32[robust])
-    assert np.abs(start - start32).max() <= 8
-    first = slice(0, 101)  # frames of the first second
-    q64 = ref64.trajectory.q[:, first]
-    error = fast.trajectory.q[:, first] - q64
-    error32 = ref32.trajectory.q[:, first] - q64
-    rms, rms32 = (np.sqrt((e ** 2).mean(axis=(1, 2))) for e in (error, error32))
-    assert rms.max() <= 2 * rms32.max() and np.median(rms) <= 2 * np.median(rms32)
-    assert np.abs(error).max() <= 2 * np.abs(error32).max()
+    ref = run_walk(params, kernel="scalar", precision="float64", **run)
+    assert ref.scores["steps"].min() >= 8 and ref.scores["strides"].min() >= 3
+    assert_same_gait(fast, ref)
 
 
 def test_a_walking_batch_takes_the_lane_kernel_on_the_cpu():
