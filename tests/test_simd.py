@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from warp_ep import plan
-from warp_ep.batch import DIVERGED, Batch, Ground, forward_dynamics, rest_lengths, simulate
+from warp_ep.batch import (DIVERGED, RUNNING, Batch, Ground, forward_dynamics, rest_lengths,
+                           simulate)
 from warp_ep.bench import bench_batch
 from warp_ep.errors import InputError
 from warp_ep.models import get_model
@@ -214,11 +215,19 @@ def test_lane_ground_contact_accelerations_match_the_scalar_kernel():
 
 
 def test_walker_standing_on_the_ground_matches_the_scalar_path():
-    """The walker dropped onto its feet with its start posture as EP, 0.5 s: touchdown,
-    stiction anchors and the contact forces against the scalar float64 path. The impact is
-    sensitive to rounding (a toe touches a step earlier or later), so the SIMD path's error is
-    held to the scalar float32 path's (both about 3e-3 rad at the impact), and the settled
-    stance to 1e-3."""
+    """The walker dropped onto its feet with its start posture as EP, 9 instances, 0.5 s,
+    against the scalar float64 path. For the first 25 ms (frames 0 and 1) the feet settle
+    onto the floor smoothly and q is held to float32 round-off (measured 1.9e-5 rad for both
+    float32 paths; bound three times that). Then toes touch down and loaded contacts switch
+    between stiction and sliding (from 31 ms on), which amplifies round-off differently on
+    every CPU (a toe touches a step earlier or later), so the stance over the last 75 ms
+    (frames 17-20; a walker or two still rock on their feet) is compared by population means:
+    status (all standing), the posture (each coordinate's mean), the pelvis height and the
+    floor's total normal force on the feet, which carries the weight. Tolerances are about
+    three times the largest difference between either float32 path and float64 in 20
+    round-off realizations (joint angles of q0 shifted by about k 1e-6 rad): 6.8e-5 rad,
+    1.0e-6 m, 3.1e-5 of the load; a 10 % stiffer floor in the lane path moves them by 5.1e-4
+    rad, 1.7e-4 m and 9e-4 (and the first 25 ms by 7.4e-4 rad)."""
     N = 9
     q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
     q0[:, 2:] += np.random.default_rng(1).normal(scale=0.01, size=(N, WALKER.n_dof - 2))
@@ -227,20 +236,27 @@ def test_walker_standing_on_the_ground_matches_the_scalar_path():
                fall_height=0.3)
     ref = simulate(batch, precision="float64", kernel="scalar", **run)
     fast = simulate(batch, kernel="simd", **run)
-    scalar32 = simulate(batch, kernel="scalar", **run)
-    assert np.nanmin(ref.contact_force[:, -1]) >= 0 and ref.contact_force[:, -1].sum() > 100
-    assert np.abs(fast.q - ref.q).max() <= 2 * np.abs(scalar32.q - ref.q).max() + 1e-4
-    assert np.abs(fast.q[:, -1] - ref.q[:, -1]).max() < 1e-3
-    assert np.abs(fast.contact_force[:, -1].sum(axis=1)
-                  - ref.contact_force[:, -1].sum(axis=1)).max() < 0.05 * ref.contact_force[
-                      :, -1].sum(axis=1).min()
-    assert np.array_equal(fast.status, ref.status)
+    assert np.abs(fast.q[:, :2] - ref.q[:, :2]).max() < 6e-5
+    assert (ref.status == RUNNING).all() and (fast.status == RUNNING).all()
+    stance = slice(-4, None)
+    posture, posture_ref = (t.q[:, stance].mean(axis=(0, 1)) for t in (fast, ref))
+    assert np.abs(posture - posture_ref).max() < 2e-4
+    z = WALKER.dof_index("base_z")
+    assert abs(posture[z] - posture_ref[z]) < 3e-6
+    assert np.nanmin(fast.contact_force[:, stance]) >= 0
+    load, load_ref = (np.nansum(t.contact_force[:, stance], axis=2).mean() for t in (fast, ref))
+    weight = WALKER.body_mass.sum() * 9.81
+    assert abs(load_ref - weight) < 0.01 * weight  # standing on its feet
+    assert abs(load - load_ref) < 1e-4 * load_ref
 
 
 def test_falls_are_flagged_per_lane():
     """No ground: the walker falls freely. Instances 0-4 start 0.5 m higher, so in 0.1 s only
     instances 5-9 drop their pelvis 1 cm (after about 45 ms) and are flagged FALLEN, at the
-    same frame as in the scalar path; the lanes beside them run on."""
+    same frame as in the scalar path; the lanes beside them run on. Without contact the fall
+    is smooth, so the frames are compared exactly: the step that crosses the fall height
+    starts 0.29 mm above it and ends 0.16 mm below (float64), far beyond float32 round-off
+    (1e-7 m)."""
     N = 10
     q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
     q0[:5, 1] = 0.5  # base slide z
