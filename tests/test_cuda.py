@@ -106,21 +106,26 @@ def test_cuda_walking_rule_and_grasp_match_cpu_float64():
     """The state-dependent gait EPs with ground contact, and the grasp (free cylinder, object
     contacts), on the GPU against the CPU in float64. Contact chatter amplifies rounding
     differences (FMA contraction differs between the compilers) about 100-fold per 10 ms
-    (measured on an H100: 1e-15 rad at 10 ms, 1e-5 at 60 ms), so the trajectories are compared
-    exactly only over the first 40 ms, and after that by what the run is for: the walkers stay
-    up and travel as far, the grasps lift the cylinder as high."""
+    (measured on an H100: 1e-15 rad at 10 ms, 1e-5 at 60 ms; base x of one walker of three
+    0.070 m apart after 1 s on an H200), so the walks are compared trajectory by trajectory
+    only until the feet first touch the floor (5.5 ms in), within 1e-9 rad and 1e-6 rad/s,
+    and after that by their gait statistics, 16 walkers over 4 s (tests/walk_stats.py: the
+    tolerances were set from the CPU's float32-float64 differences, far above float64's
+    own); the grasps by what they are for: they lift the cylinder as high."""
+    from walk_stats import assert_same_gait, assert_same_until_contact, perturbed_walkers
     from warp_ep.grasp import run_grasp
+    from warp_ep.models import get_model
     from warp_ep.walk import run_walk
 
-    kw = dict(duration=1.0, dt=5e-4, record_every=20, precision="float64")
-    cpu = run_walk({"speed0": [0.9, 1.0, 1.1]}, device="cpu", **kw).trajectory
-    gpu = run_walk({"speed0": [0.9, 1.0, 1.1]}, device="cuda", **kw).trajectory
-    assert np.abs(cpu.q[:, :5] - gpu.q[:, :5]).max() < 1e-9
-    assert np.array_equal(cpu.status, gpu.status)
-    # base x after 1 s, m: the walkers travel 0.5-1.0 m; with the stage-9 gait one of three
-    # ended 0.031 m apart on an H100 (2026-12-13; 0.02 m was enough for the stage-6 gait), 0.070
-    # m on an H200 (2026-12-14: 0.935 against 1.005 m): within a tenth of a metre
-    np.testing.assert_allclose(gpu.q[:, -1, 0], cpu.q[:, -1, 0], atol=0.1)
+    params = perturbed_walkers(16)
+    kw = dict(model=get_model("humanoid-walk"), dt=5e-4, precision="float64")
+    start = dict(duration=0.01, record_every=1, **kw)
+    cpu = run_walk(params, device="cpu", **start).trajectory
+    gpu = run_walk(params, device="cuda", **start).trajectory
+    assert_same_until_contact(gpu, cpu, q_tolerance=1e-9, qd_tolerance=1e-6)
+    walk = dict(duration=4.0, record_every=20, **kw)
+    assert_same_gait(run_walk(params, device="cuda", **walk),
+                     run_walk(params, device="cpu", **walk))
     kw = dict(duration=1.5, precision="float64")
     cpu = run_grasp({"finger_k_scale": [4.0, 8.0]}, device="cpu", **kw)
     gpu = run_grasp({"finger_k_scale": [4.0, 8.0]}, device="cuda", **kw)
@@ -160,7 +165,9 @@ def test_cuda_box_contacts_match_cpu():
 @pytest.mark.parametrize("model_name", ["humanoid", "humanoid-walk"])
 def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     """The lane kernel on CUDA (one lane per thread, group axis innermost) against the same
-    kernel on the CPU (8 lanes per thread) and the scalar CUDA kernel, 1 s of the bench start."""
+    kernel on the CPU (8 lanes per thread) and the scalar CUDA kernel, 1 s of the bench start;
+    the random walkers' contacts are chaotic, so they are compared trajectory by trajectory
+    only before the first impacts, then by statistics (below)."""
     from warp_ep.batch import DIVERGED, Ground, simulate
     from warp_ep.bench import bench_batch
     from warp_ep.models import get_model
@@ -187,33 +194,47 @@ def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     if model_name == "humanoid":
         assert diverged.sum() == 0
     else:
-        assert abs(n_diverged[0] - n_diverged[1]) <= 0.02 * len(cpu.status)
-        assert (cpu.status == gpu.status)[diverged].mean() > 0.5
+        # which walker diverges is as chaotic as the rest (on the CPU the lane path against
+        # float64 in three round-off realizations: 22-26 diverged on both of 40-46 on either),
+        # so only the counts are compared (those differed by up to 7 there)
+        assert abs(n_diverged[0] - n_diverged[1]) <= 0.03 * len(cpu.status)
     ok = ~diverged & (scalar.status != DIVERGED)
     assert ok.mean() > 0.85
 
     def gap(a, b):  # per instance (of ok): the largest coordinate difference over the frames
         return np.abs(a.q[ok] - b.q[ok]).max(axis=(1, 2))
 
-    to_cpu, to_scalar = gap(gpu, cpu), gap(gpu, scalar)
-    print(model_name, "|q_gpu - q_cpu| median / 90 % / max:", np.quantile(to_cpu, [0.5, 0.9, 1]),
-          " |q_gpu_lanes - q_gpu_scalar|:", np.quantile(to_scalar, [0.5, 0.9, 1]))
     if model_name == "humanoid":  # no contact: every instance close (H100 and H200: 3.2e-5 max)
+        to_cpu, to_scalar = gap(gpu, cpu), gap(gpu, scalar)
+        print(model_name, "|q_gpu - q_cpu| median / 90 % / max:",
+              np.quantile(to_cpu, [0.5, 0.9, 1]), " |q_gpu_lanes - q_gpu_scalar|:",
+              np.quantile(to_scalar, [0.5, 0.9, 1]))
         assert to_cpu.max() < 2e-4 and to_scalar.max() < 2e-4
         assert np.median(to_cpu) < 1e-5 and np.median(to_scalar) < 1e-5
         energy_gap = np.abs(gpu.energy[ok] - cpu.energy[ok]).max(axis=1)
         assert np.median(energy_gap) < 1e-5 * np.abs(cpu.energy).max()
         return
-    # The random walkers fall onto the floor: impacts and stick-slip switches make them
-    # chaotic, so float32 rounding alone moves them apart by centimetres within 0.1 s (on the
-    # CPU, float32 against float64: median 0.038 rad, 90 % 0.25 rad after 1 s). The devices
-    # must agree as well as the precisions do (H200, 2026-12-13: 0.037 / 0.28 rad).
-    f64 = simulate(batch, device="cpu", kernel="scalar", precision="float64", **run)
-    ok &= f64.status != DIVERGED
-    rounding = gap(cpu, f64)
-    for device_gap in (gap(gpu, cpu), gap(gpu, scalar)):
-        assert np.median(device_gap) < 2 * np.median(rounding)
-        assert np.quantile(device_gap, 0.9) < 2 * np.quantile(rounding, 0.9)
+    # The random walkers fall onto the floor (their feet touch it from the second step): from
+    # about 20 ms on, impacts and stick-slip switches make them chaotic (on the CPU the lane
+    # and the scalar float32 paths part from float64 by 5.5e-5 rad at 20 ms, 3e-2 at 30 ms,
+    # 0.25 rad for one walker in ten after 1 s; a 10 % stiffer floor in the lane path moved
+    # them no further). So they are compared trajectory by trajectory over the first 15 ms,
+    # where both CPU float32 paths are within 4e-5 rad of float64 (bound 2e-4: two float32
+    # paths may err in opposite directions; a 10 % stiffer floor: 2.7e-4 at 15 ms), and after
+    # that by what the population does: the statuses above, and the mean posture and
+    # mechanical energy after 1 s (CPU float32 paths against float64, three round-off
+    # realizations: at most 0.037 rad and 19 J apart, of about 565 J; bounds 0.1 rad, 60 J).
+    early = dict(duration=0.015, record_every=1, ground=ground)
+    cpu0 = simulate(batch, device="cpu", kernel="simd", **early)
+    gpu0 = simulate(batch, device="cuda", kernel="simd", **early)
+    scalar0 = simulate(batch, device="cuda", kernel="scalar", **early)
+    for other in (cpu0, scalar0):
+        assert np.abs(gpu0.q - other.q).max() < 2e-4
+    for other in (cpu, scalar):
+        posture = np.abs(gpu.q[ok, -1].mean(axis=0) - other.q[ok, -1].mean(axis=0)).max()
+        energy = abs(gpu.energy[ok, -1].mean() - other.energy[ok, -1].mean())
+        print(model_name, "population mean posture and energy apart:", posture, energy)
+        assert posture < 0.1 and energy < 60.0
 
 
 def test_cuda_outputs_bring_back_only_the_named_frames():
