@@ -143,14 +143,14 @@ def test_bad_run_options_name_the_field(kwargs, field):
     assert str(err.value).startswith(field)
 
 
-@pytest.mark.parametrize("kernel, workers", [("scalar", 1), ("simd", 1), ("simd", 2)])
-def test_outputs_brings_back_only_the_named_frames(kernel, workers):
+@pytest.mark.parametrize("precision, workers", [("float32", 1), ("float64", 1), ("float32", 2)])
+def test_outputs_brings_back_only_the_named_frames(precision, workers):
     """simulate(outputs=...) returns the named per-frame arrays as the full run does and the
     others with 0 frames; statuses and EP switch steps always come back."""
     from warp_ep.batch import FRAME_OUTPUTS
 
     batch = random_batch(19, seed=4)
-    run = dict(duration=0.2, record_every=20, kernel=kernel, workers=workers)
+    run = dict(duration=0.2, record_every=20, precision=precision, workers=workers)
     full = simulate(batch, **run)
     hand_only = simulate(batch, outputs=("hand",), **run)
     assert len(hand_only) == 19 and hand_only.hand.shape == (19, 11, 3)

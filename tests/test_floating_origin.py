@@ -43,11 +43,9 @@ def test_the_floating_origin_does_not_change_the_motion(monkeypatch):
     np.testing.assert_allclose(moved.energy, fixed.energy, rtol=1e-9)
 
 
-@pytest.mark.parametrize("kernel", ["scalar", "simd"])
-def test_a_float32_walker_keeps_walking_far_from_the_origin(kernel):
-    """Before the floating origin, every float32 walker diverged about 27-30 m out; the lane
-    kernel moves the origin as the scalar one does."""
-    run = run_walk({}, duration=45.0, dt=5e-4, record_every=20, kernel=kernel)
+def test_a_float32_walker_keeps_walking_far_from_the_origin():
+    """Before the floating origin, every float32 walker diverged about 27-30 m out."""
+    run = run_walk({}, duration=45.0, dt=5e-4, record_every=20)
     s = {k: float(np.asarray(v, dtype=float)[0]) for k, v in run.scores.items()}
     assert run.trajectory.status[0] == 0  # still walking
     assert np.nanmax(run.trajectory.q[0, :, 0]) > 35.0

@@ -90,8 +90,7 @@ def test_a_walker_scene_reaches_the_lane_kernel_as_its_pieces():
     height = WALKER.meta["hip_height_m"] - 0.01
     ground = Ground(friction=0.8)
     run = dict(duration=0.1, dt=1e-3, record_every=5)
-    traj = simulate(batch, Scene(ground=ground, fall=FallTest("pelvis", height)),
-                    kernel="simd", **run)
+    traj = simulate(batch, Scene(ground=ground, fall=FallTest("pelvis", height)), **run)
     pieces = simulate_simd(batch, traj.ep_rest_length, traj.initial_rest_length, steps=100,
                            dt=1e-3, record_every=5, max_speed=1e3, ground=ground,
                            fall_body="pelvis", fall_height=height)
@@ -103,11 +102,11 @@ def test_a_walker_scene_reaches_the_lane_kernel_as_its_pieces():
 
 
 def test_a_walker_scene_runs_the_same_pickled_and_in_worker_processes():
-    """The scalar kernel: the Scene after a pickle round trip, and split over two worker
-    processes (which get it pickled, cut with Scene.select), gives the same trajectories."""
+    """The Scene after a pickle round trip, and split over two worker processes (which get it
+    pickled, cut with Scene.select), gives the same trajectories."""
     batch = walkers()
     scene = Scene(ground=Ground(), fall=FallTest("pelvis", WALKER.meta["hip_height_m"] - 0.01))
-    run = dict(duration=0.1, record_every=5, kernel="scalar")
+    run = dict(duration=0.1, record_every=5)
     one = simulate(batch, scene, **run)
     again = simulate(batch, pickle.loads(pickle.dumps(scene)), **run)
     split = simulate(batch, scene, workers=2, **run)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from warp_ep import plan
-from warp_ep.batch import DIVERGED, Batch, Ground, forward_dynamics, rest_lengths, simulate
+from warp_ep.batch import (DIVERGED, RUNNING, Batch, Ground, forward_dynamics, rest_lengths,
+                           simulate)
 from warp_ep.bench import bench_batch
 from warp_ep.errors import InputError
 from warp_ep.models import get_model
@@ -166,42 +167,57 @@ def test_ground_contact_accelerations_match_the_numpy_reference(precision, toler
     assert np.abs(lanes - expected).max() < tolerance * scale
 
 
-def test_walker_standing_on_the_ground_matches_the_scalar_path():
-    """The walker dropped onto its feet with its start posture as EP, 0.5 s: touchdown,
-    stiction anchors and the contact forces against the scalar float64 path. The impact is
-    sensitive to rounding (a toe touches a step earlier or later), so the SIMD path's error is
-    held to the scalar float32 path's (both about 3e-3 rad at the impact), and the settled
-    stance to 1e-3."""
+def test_walker_standing_on_the_ground_alike_in_both_precisions():
+    """The walker dropped onto its feet with its start posture as EP, 9 instances, 0.5 s,
+    float32 against float64. For the first 25 ms (frames 0 and 1) the feet settle
+    onto the floor smoothly and q is held to float32 round-off (measured 1.9e-5 rad for both
+    float32 paths; bound three times that). Then toes touch down and loaded contacts switch
+    between stiction and sliding (from 31 ms on), which amplifies round-off differently on
+    every CPU (a toe touches a step earlier or later), so the stance over the last 75 ms
+    (frames 17-20; a walker or two still rock on their feet) is compared by population means:
+    status (all standing), the posture (each coordinate's mean), the pelvis height and the
+    floor's total normal force on the feet, which carries the weight. Tolerances are about
+    three times the largest difference between either float32 path and float64 in 20
+    round-off realizations (joint angles of q0 shifted by about k 1e-6 rad): 6.8e-5 rad,
+    1.0e-6 m, 3.1e-5 of the load; a 10 % stiffer floor in the lane path moves them by 5.1e-4
+    rad, 1.7e-4 m and 9e-4 (and the first 25 ms by 7.4e-4 rad)."""
     N = 9
     q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
     q0[:, 2:] += np.random.default_rng(1).normal(scale=0.01, size=(N, WALKER.n_dof - 2))
     batch = Batch.build(WALKER, q0, q_initial=q0, ramp_steps=100)
     run = dict(scene=Scene(ground=Ground(), fall=FallTest("pelvis", 0.3)), duration=0.5,
                record_every=25)
-    ref = simulate(batch, precision="float64", kernel="scalar", **run)
-    fast = simulate(batch, kernel="simd", **run)
-    scalar32 = simulate(batch, kernel="scalar", **run)
-    assert np.nanmin(ref.contact_force[:, -1]) >= 0 and ref.contact_force[:, -1].sum() > 100
-    assert np.abs(fast.q - ref.q).max() <= 2 * np.abs(scalar32.q - ref.q).max() + 1e-4
-    assert np.abs(fast.q[:, -1] - ref.q[:, -1]).max() < 1e-3
-    assert np.abs(fast.contact_force[:, -1].sum(axis=1)
-                  - ref.contact_force[:, -1].sum(axis=1)).max() < 0.05 * ref.contact_force[
-                      :, -1].sum(axis=1).min()
-    assert np.array_equal(fast.status, ref.status)
+    ref = simulate(batch, precision="float64", **run)
+    fast = simulate(batch, **run)
+    assert np.abs(fast.q[:, :2] - ref.q[:, :2]).max() < 6e-5
+    assert (ref.status == RUNNING).all() and (fast.status == RUNNING).all()
+    stance = slice(-4, None)
+    posture, posture_ref = (t.q[:, stance].mean(axis=(0, 1)) for t in (fast, ref))
+    assert np.abs(posture - posture_ref).max() < 2e-4
+    z = WALKER.dof_index("base_z")
+    assert abs(posture[z] - posture_ref[z]) < 3e-6
+    assert np.nanmin(fast.contact_force[:, stance]) >= 0
+    load, load_ref = (np.nansum(t.contact_force[:, stance], axis=2).mean() for t in (fast, ref))
+    weight = WALKER.body_mass.sum() * 9.81
+    assert abs(load_ref - weight) < 0.01 * weight  # standing on its feet
+    assert abs(load - load_ref) < 1e-4 * load_ref
 
 
 def test_falls_are_flagged_per_lane():
     """No ground: the walker falls freely. Instances 0-4 start 0.5 m higher, so in 0.1 s only
     instances 5-9 drop their pelvis 1 cm (after about 45 ms) and are flagged FALLEN, at the
-    same frame as in the scalar path; the lanes beside them run on."""
+    same frame as in float64; the lanes beside them run on. Without contact the fall
+    is smooth, so the frames are compared exactly: the step that crosses the fall height
+    starts 0.29 mm above it and ends 0.16 mm below (float64), far beyond float32 round-off
+    (1e-7 m)."""
     N = 10
     q0 = np.broadcast_to(WALKER.q_initial, (N, WALKER.n_dof)).copy()
     q0[:5, 1] = 0.5  # base slide z
     batch = Batch.build(WALKER, q0, q_initial=q0)
     hip = WALKER.meta["hip_height_m"]
     run = dict(scene=Scene(fall=FallTest("pelvis", hip - 0.01)), duration=0.1, record_every=5)
-    ref = simulate(batch, kernel="scalar", **run)
-    fast = simulate(batch, kernel="simd", **run)
+    ref = simulate(batch, precision="float64", **run)
+    fast = simulate(batch, **run)
     assert (fast.status[5:] == 3).all() and (fast.status[:5] == 0).all()
     assert np.array_equal(fast.status, ref.status)
     assert np.array_equal(np.isnan(fast.q), np.isnan(ref.q))
@@ -255,10 +271,10 @@ def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, mo
 
     batch = bench_batch(get_model("humanoid-walk"), 11, seed=5)
     on_ground = Scene(ground=Ground())
-    ref = simulate(batch, on_ground, duration=0.4, record_every=40, kernel="simd")
+    ref = simulate(batch, on_ground, duration=0.4, record_every=40)
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", width)
     with forced_layout(layout):
-        other = simulate(batch, on_ground, duration=0.4, record_every=40, kernel="simd")
+        other = simulate(batch, on_ground, duration=0.4, record_every=40)
     assert np.abs(ref.q[:, -1] - ref.q[:, 0]).max() > 0.1
     assert np.isfinite(ref.contact_force).any() and (np.nan_to_num(ref.contact_force) > 0).any()
     for field in ("q", "qd", "hand", "energy", "contact_force", "status", "ep_start_step"):
@@ -288,7 +304,7 @@ def test_lane_kernels_never_read_scratch_they_did_not_write(width, layout, monke
             for fill in (0.0, float("nan")):
                 monkeypatch.setattr(simd_module, "SCRATCH_FILL", fill)
                 runs.append(simulate(batch, Scene(ground=ground), duration=0.25,
-                                     record_every=25, kernel="simd"))
+                                     record_every=25))
                 accelerations.append(forward_dynamics_simd(model, q, qd, rest, K, B,
                                                            spring_mode=spring_mode,
                                                            width=width))
@@ -342,12 +358,12 @@ def test_the_contact_models_time_step_is_the_world_frame_kernel(monkeypatch):
 
     batch = bench_batch(get_model("humanoid-walk"), 5, seed=5)
     on_ground = Scene(ground=Ground())
-    ref = simulate(batch, on_ground, duration=0.3, record_every=30, kernel="simd")
+    ref = simulate(batch, on_ground, duration=0.3, record_every=30)
     K = get_simd_kernels(1)
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
     monkeypatch.setattr(K, "step", None)  # the link-frame kernel: must not be reached
     with forced_layout("body-major"):
-        other = simulate(batch, on_ground, duration=0.3, record_every=30, kernel="simd")
+        other = simulate(batch, on_ground, duration=0.3, record_every=30)
     assert np.isfinite(ref.contact_force).any()
     for field in ("q", "qd", "contact_force", "status", "ep_start_step"):
         assert np.array_equal(getattr(other, field), getattr(ref, field), equal_nan=True), field
@@ -401,7 +417,7 @@ def test_the_one_lane_tree_pass_gives_the_separate_passes_accelerations():
     run in one pass (simd.tree_pass), other springs in apply_springs; at 8 lanes (CPU) all in
     separate passes; at one lane a chain link also hands its values on in registers. Same
     arithmetic in the same order: identical accelerations, with and without a second spring on
-    one joint, and close to the float64 scalar ABA."""
+    one joint, and close to the float64 ABA."""
     from warp_ep.simd import _chain_child, _springs_in_tree_pass
 
     arm2 = _arm_with_an_antagonist()

@@ -120,18 +120,18 @@ def test_which_models_take_the_link_frame():
                                                 link_frame=False))
 
 
-def test_link_frame_trajectory_matches_the_scalar_paths(monkeypatch):
+def test_link_frame_trajectory_matches_the_world_frame_paths(monkeypatch):
     """The bench start (random EPs, ramping springs), 13 humanoids over 1 s in the GPU's width
     and layout (one lane, group axis innermost) on the link-frame kernel: q and qd against the
-    float64 scalar path, hand, energy and statuses against the float32 one (the bounds of the
-    width-8 kernel's test, tests/test_simd.py)."""
+    float64 lane, hand, energy and statuses against the CPU's 8 float32 lanes in the world
+    frame (the bounds of the width-8 kernel's test, tests/test_simd.py)."""
     batch = bench_batch(HUMANOID, 13, seed=3)
-    ref64 = simulate(batch, duration=1.0, record_every=50, precision="float64", kernel="scalar")
-    ref32 = simulate(batch, duration=1.0, record_every=50, kernel="scalar")
+    ref64 = simulate(batch, duration=1.0, record_every=50, precision="float64")
+    ref32 = simulate(batch, duration=1.0, record_every=50)
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
     monkeypatch.setattr(K1, "step_world", None)  # must not be reached
     with forced_layout("body-major"):
-        fast = simulate(batch, duration=1.0, record_every=50, kernel="simd")
+        fast = simulate(batch, duration=1.0, record_every=50)
     assert np.abs(ref64.q[:, -1] - ref64.q[:, 0]).max() > 0.5
     assert np.isfinite(fast.q).all()
     assert np.abs(fast.q - ref64.q).max() < 2e-4
@@ -154,8 +154,8 @@ def test_a_diverging_instance_stops_alone_on_the_link_frame(monkeypatch):
     monkeypatch.setattr(simd_module, "DEFAULT_WIDTH", 1)
     monkeypatch.setattr(K1, "step_world", None)
     with forced_layout("body-major"):
-        run_bad = simulate(bad, duration=0.3, record_every=5, kernel="simd")
-        run_good = simulate(bad.select(others), duration=0.3, record_every=5, kernel="simd")
+        run_bad = simulate(bad, duration=0.3, record_every=5)
+        run_good = simulate(bad.select(others), duration=0.3, record_every=5)
     assert run_bad.status[3] == DIVERGED
     assert (run_bad.status[others] != DIVERGED).all()
     assert np.isnan(run_bad.q[3, -1]).all() and np.isfinite(run_bad.q[3, 0]).all()
