@@ -63,7 +63,9 @@ def get_kernels(precision: str = "float32") -> SimpleNamespace:
                            statics=statics, planning=planning)
 
 
-SIMD_WIDTHS = (1, 2, 4, 8, 16)  # 8 on the CPU, 1 on a GPU (warp_ep/simd.py)
+#: lanes per thread: 8 float32 on the CPU (AVX2 / AVX-512 registers; 16 spilled them), 1 on
+#: CUDA and in float64 (warp_ep/simd.py default_width)
+SIMD_WIDTHS = (1, 8)
 
 
 @lru_cache(maxsize=None)

@@ -253,15 +253,16 @@ def test_bench_against_mujoco_gives_both_ratios():
     assert case["kernel_ratio"] > case["ratio"]
 
 
-@pytest.mark.parametrize("width", [4, 16])
-def test_other_lane_widths_give_the_width_8_accelerations(width):
-    q, qd, rest, K, B = random_states(HUMANOID, 21, seed=9)
-    ref = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=8)
-    other = forward_dynamics_simd(HUMANOID, q, qd, rest, K, B, width=width)
-    assert np.allclose(other, ref, rtol=1e-5, atol=1e-5 * np.abs(ref).max())
+def test_only_the_shipped_lane_widths_are_built():
+    """8 lanes (the CPU's AVX2 / AVX-512 registers of float32) and 1 (CUDA, float64)."""
+    from warp_ep.kernels import SIMD_WIDTHS, get_simd_kernels
+
+    assert SIMD_WIDTHS == (1, 8)
+    with pytest.raises(ValueError, match="width"):
+        get_simd_kernels(4)
 
 
-@pytest.mark.parametrize("width, layout", [(1, "body-major"), (2, "instance-major")])
+@pytest.mark.parametrize("width, layout", [(1, "body-major"), (1, "instance-major")])
 def test_the_gpu_lane_width_and_layout_give_the_cpu_trajectory(width, layout, monkeypatch):
     """CUDA runs the lane kernel with one lane per thread and the group axis innermost in
     memory (warp_ep/simd.py CUDA_WIDTH, simulator.layout_for); the same width and layout on the

@@ -1,8 +1,8 @@
-"""Compile the CUDA kernels of the lane fast path ahead of time, here, for an H100/H200 (sm_90),
+"""Compile the engine's CUDA kernels ahead of time, here, for an H100/H200 (sm_90),
 so that a GPU call spends its device time measuring rather than compiling (NVRTC takes ~45 s
 per lane module on one core; Warp's NVRTC needs no GPU and no driver).
 
-    python tests/gpu/aot_compile.py CACHE_DIR [--scalar] [--block-dim N] [--check]
+    python tests/gpu/aot_compile.py CACHE_DIR [--block-dim N] [--check]
 
 writes Warp's kernel cache layout under CACHE_DIR/<warp version>/; on the GPU machine copy it
 into ~/.cache/warp (or set WARP_CACHE_PATH=CACHE_DIR), and Warp loads the cubins instead of
@@ -11,8 +11,8 @@ of the one-lane time steps (CUDA_MAX_REGISTERS and CUDA_MAX_REGISTERS_WORLD, ker
 are part of the hash: --max-registers N compiles both at cap N (bench_lanes.py --max-registers
 N), once per cap to be timed. So is the block size (Warp compiles a module per block
 size): --block-dim N for launches with N threads per block (bench_lanes.py --block-dim N; the
-default is Warp's 256). --scalar also compiles the scalar (one instance per thread) kernels,
-for the CUDA tests.
+default is Warp's 256). The modules are those of the float32 Euler runs without objects
+(the benchmarks); the others (float64, RK4, the cylinder and boxes) compile on first use.
 """
 
 import argparse
@@ -24,7 +24,6 @@ import warp as wp
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("cache_dir")
-    ap.add_argument("--scalar", action="store_true")
     ap.add_argument("--block-dim", type=int, default=256)
     ap.add_argument("--max-registers", type=int, default=None,
                     help="register cap of both one-lane time steps (0: none; default: "
@@ -49,7 +48,6 @@ def main():
     names = ["warp_ep_simd1", "warp_ep_simd1_world", "warp_ep_simd1_frames",
              "warp_ep_statics_float32", "warp_ep_planning_float32"]
     names = [n for n in names if n in user_modules]  # (_world: the world-frame one-lane time step)
-    names += ["warp_ep_step_float32"] if args.scalar else []
     if args.check:
         import os
         import sys

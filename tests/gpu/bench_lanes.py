@@ -1,12 +1,11 @@
-"""The lane kernel on CUDA against the scalar (thread) kernel, side by side in one process.
+"""The engine's lane kernels on CUDA at several widths, block sizes and register caps, side by
+side in one process.
 
-On the GPU machine:   python tests/gpu/bench_lanes.py [--model humanoid] [--width 1 --width 2]
+On the GPU machine:   python tests/gpu/bench_lanes.py [--model humanoid] [--width 1]
 CPU smoke test:       python tests/gpu/bench_lanes.py --device cpu --batch 16 --steps 20 --width 8
 
-One JSON line per (model, batch, kernel): "scalar" is kernels/step.py (one instance per thread,
-dense 6x6 world-frame ABA, the device's default layout), "lanes_W" is kernels/simd_step.py with W
-instances per thread (21-entry symmetric inertias, 3x3 rotations; one thread per instance at
-W = 1). Timed as ``warp-ep bench`` (warp_ep.bench): the whole simulate call (rest lengths,
+One JSON line per (model, batch, kernel): "lanes_W" is kernels/simd_step.py with W instances
+per thread (21-entry symmetric inertias, 3x3 rotations; one thread per instance at W = 1). Timed as ``warp-ep bench`` (warp_ep.bench): the whole simulate call (rest lengths,
 uploads, the launch, read-back, energy of the two recorded frames) after a 10-step warm-up that
 excludes compilation, median of --repeats. On CUDA a "kernel_info" line per kernel: registers
 per thread and spilled (local) bytes. --max-registers N builds both one-lane time steps at
@@ -50,7 +49,7 @@ def launcher(block_dim):
     return launch
 
 
-def kernel_info(device, widths, block_dims=(None,), scalar=True):
+def kernel_info(device, widths, block_dims=(None,)):
     """Registers and spilled bytes of each kernel as compiled for the block sizes that ran
     (None: the module's default, 256). Asking for another block size would compile the whole
     module again for it (~45 s for a lane module, session 7 did so by mistake)."""
@@ -59,7 +58,7 @@ def kernel_info(device, widths, block_dims=(None,), scalar=True):
     from warp_ep.kernels import get_simd_kernels
 
     info = {"kernel_info": True, "device": device}
-    kernels = {"scalar": sim.kernels("float32").step.simulate} if scalar else {}
+    kernels = {}
     for w in widths:
         K = get_simd_kernels(w)
         kernels[f"lanes_{w}"] = K.step.simulate
@@ -83,7 +82,6 @@ def main():
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--device", default="cuda")
-    ap.add_argument("--no-scalar", action="store_true", help="time the lane kernel only")
     ap.add_argument("--block-dim", type=int, action="append",
                     help="threads per CUDA block of the simulate launches (default: Warp's 256)")
     ap.add_argument("--max-registers", type=int, default=None,
@@ -97,17 +95,15 @@ def main():
         simd_module.uses_link_frame = lambda *args, **kwargs: False
     models = args.model or ["humanoid", "humanoid-walk"]
     batches = args.batch or [8192, 32768, 131072]
-    widths = args.width or [1, 2]
+    widths = args.width or [1]
     dt = 1e-3
     for name in models:
         model = get_model(name)
         scene = bench_scene(model)
         for N in batches:
             batch = bench_batch(model, N, seed=0)
-            cases = [] if args.no_scalar else [("scalar", "scalar", None, None)]
-            cases += [
-                (f"lanes_{w}", "simd", w, b) for w in widths for b in (args.block_dim or [None])]
-            for label, kernel, width, block_dim in cases:
+            cases = [(f"lanes_{w}", w, b) for w in widths for b in (args.block_dim or [None])]
+            for label, width, block_dim in cases:
                 if block_dim is not None:
                     label = f"{label}_block_{block_dim}"
                     sim.launch = launcher(block_dim)
@@ -116,10 +112,10 @@ def main():
                 if width is not None:  # the CPU path reads DEFAULT_WIDTH, CUDA CUDA_WIDTH
                     simd_module.CUDA_WIDTH = simd_module.DEFAULT_WIDTH = width
 
-                def run(steps, kernel=kernel, batch=batch, scene=scene):
+                def run(steps, batch=batch, scene=scene):
                     steps = steps or args.steps
                     simulate(batch, scene, duration=steps * dt, dt=dt, record_every=steps,
-                             device=args.device, kernel=kernel)
+                             device=args.device)
 
                 seconds = timed(run, args.repeats)
                 print(json.dumps({"model": name, "device": args.device, "batch": N,
@@ -127,8 +123,8 @@ def main():
                                   "instance_steps_per_s": N * args.steps / seconds}),
                       flush=True)
     if args.device.startswith("cuda"):
-        print(json.dumps(kernel_info(args.device, widths, tuple(args.block_dim or [None]),
-                                     scalar=not args.no_scalar)), flush=True)
+        print(json.dumps(kernel_info(args.device, widths, tuple(args.block_dim or [None]))),
+              flush=True)
 
 
 if __name__ == "__main__":

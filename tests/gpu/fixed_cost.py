@@ -89,7 +89,7 @@ def main():
 
     def run(batch, steps):
         return simulate(batch, bench_scene(model), duration=steps * 1e-3, dt=1e-3,
-                        record_every=steps, device=args.device, kernel="simd")
+                        record_every=steps, device=args.device)
 
     run(bench_batch(model, 64), 10)  # compile / load
     start = time.perf_counter()

@@ -18,7 +18,7 @@ print(json.dumps({"mempool_enabled": wp.is_mempool_enabled(device),
 for label in ("as is", "threshold 0.5"):
     if label != "as is":
         wp.set_mempool_release_threshold(device, 0.5)
-    r = bench_case("humanoid", batch=65536, steps=1000, device="cuda", kernel="simd", repeats=3)
+    r = bench_case("humanoid", batch=65536, steps=1000, device="cuda", repeats=3)
     print(json.dumps({"pool": label, "release_threshold": wp.get_mempool_release_threshold(device),
                       "seconds": r["seconds"], "kernel_seconds": r["kernel_seconds"],
                       "instance_steps_per_s": r["instance_steps_per_s"],

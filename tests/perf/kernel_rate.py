@@ -1,15 +1,14 @@
 """Instance-steps per CPU-second of the simulate kernel alone, for comparing kernel versions on a
 shared machine.
 
-    python tests/perf/kernel_rate.py MODEL BATCH STEPS [REPEATS] [KERNEL]
+    python tests/perf/kernel_rate.py MODEL BATCH STEPS [REPEATS] [PRECISION]
 
 Prints one JSON line. Unlike ``warp-ep bench`` (wall clock of a whole ``simulate`` call, set-up
 included), this times only the ``simulate`` kernel launches and uses the calling thread's CPU
 time (Warp runs CPU kernels in the calling thread), so other processes competing for the cores
 distort it much less. Median of REPEATS (default 5) runs after a compile-and-warm-up run.
-To compare two commits, run it in a checkout of each, alternately. KERNEL is ``auto`` (default:
-the SIMD fast path where it applies, see warp_ep/simd.py), ``scalar`` or ``simd``;
-tests/perf/simd_rate.py compares the kernels and SIMD widths directly.
+To compare two commits, run it in a checkout of each, alternately. PRECISION is ``float32``
+(default: 8 lanes per thread) or ``float64`` (one lane).
 """
 
 import json
@@ -24,7 +23,7 @@ from warp_ep.models import get_model
 
 
 def main(model_name: str, batch_size: int, steps: int, repeats: int = 5,
-         kernel: str = "auto") -> dict:
+         precision: str = "float32") -> dict:
     model = get_model(model_name)
     batch = bench_batch(model, batch_size)
     launch, times = sim.launch, []
@@ -36,14 +35,14 @@ def main(model_name: str, batch_size: int, steps: int, repeats: int = 5,
             times.append(time.thread_time() - start)
 
     sim.launch = timed_launch
-    run = dict(scene=bench_scene(model), record_every=steps, kernel=kernel)
+    run = dict(scene=bench_scene(model), record_every=steps, precision=precision)
     batch_module.simulate(batch, duration=0.01, **run)  # compile and warm up
     times.clear()
     for _ in range(repeats):
         batch_module.simulate(batch, duration=steps * 1e-3, **run)
     sim.launch = launch
     seconds = statistics.median(times)
-    return {"model": model_name, "batch": batch_size, "steps": steps, "kernel": kernel,
+    return {"model": model_name, "batch": batch_size, "steps": steps, "precision": precision,
             "cpu_seconds": seconds, "instance_steps_per_cpu_s": batch_size * steps / seconds}
 
 
