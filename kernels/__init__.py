@@ -69,11 +69,12 @@ SIMD_WIDTHS = (1, 8)
 
 
 @lru_cache(maxsize=None)
-def get_simd_kernels(width: int = 8, precision: str = "float32",
-                     objects: bool = False) -> SimpleNamespace:
-    """The lane path's algebra, structs and kernels for ``width`` lanes of ``precision``; the
-    same module compiles for the CPU and for CUDA. ``objects``: the kernels that also carry
-    the free cylinder and static boxes (simd_objects.py; Warp modules of their own)."""
+def get_simd_kernels(width: int = 8, precision: str = "float32", objects: bool = False,
+                     integrator: str = "euler") -> SimpleNamespace:
+    """The engine's algebra, structs and kernels for ``width`` lanes of ``precision``; the
+    same modules compile for the CPU and for CUDA. ``objects``: the kernels that also carry
+    the free cylinder and static boxes (simd_objects.py); ``integrator`` "euler" or "rk4"
+    (whose stage arrays only its kernels carry). Each variant is its own set of Warp modules."""
     if width not in SIMD_WIDTHS:
         raise ValueError(f"SIMD width must be one of {SIMD_WIDTHS}, got {width!r}")
     if precision not in PRECISIONS:
@@ -81,18 +82,19 @@ def get_simd_kernels(width: int = 8, precision: str = "float32",
     lanes = make_lanes(width, precision)
     scalar_kernels = get_kernels(precision)
     structs = scalar_kernels.structs
-    simd = make_simd(lanes, scalar_kernels, objects)
+    simd = make_simd(lanes, scalar_kernels, objects, stages=integrator == "rk4")
     frames = make_simd_frames(lanes, structs, simd)
 
     @lru_cache(maxsize=None)
-    def time_step(link_frame: bool = False, integrator: str = "euler") -> SimpleNamespace:
+    def time_step(link_frame: bool = False) -> SimpleNamespace:
         """The time step's kernels: at one lane per thread (CUDA) over the link-frame ABA where
-        the model allows it (warp_ep/simd.py decides), else the world-frame one; each
-        (frame, integrator) its own Warp module, compiled on first use."""
+        the model allows it (warp_ep/simd.py decides), else the world-frame one; each frame its
+        own Warp module, compiled on first use."""
         link_frame = link_frame and width == 1 and not objects  # (objects: world poses)
         return make_simd_step(lanes, structs, simd, link_frame=link_frame, integrator=integrator)
 
-    return SimpleNamespace(width=width, precision=precision, objects=objects, lanes=lanes,
+    return SimpleNamespace(width=width, precision=precision, objects=objects,
+                           integrator=integrator, lanes=lanes,
                            simd=simd, gait=simd.gait, step=time_step(width == 1),
                            step_world=time_step(False), time_step=time_step, frames=frames)
 

@@ -50,10 +50,12 @@ from .simd_link import make_simd_link
 from .simd_objects import make_simd_objects
 
 
-def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> SimpleNamespace:
+def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False,
+              stages: bool = False) -> SimpleNamespace:
     """The lane dynamics over ``L`` with the posture kernels ``K`` of the same precision (their
     model struct; with ``objects``, their cylinder and box structs and contact laws,
-    simd_objects.py, in a Warp module of its own)."""
+    simd_objects.py; with ``stages``, RK4's stage arrays in the scratch), each variant in Warp
+    modules of its own, so that the others' structs and code stay as they are."""
     st = K.structs
     W = L.width
     real = L.real
@@ -61,7 +63,7 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
     ModelArrays = st.ModelArrays  # the model struct (kernels/structs.py), same precision
     # one Warp module per (width, precision); float32 keeps the plain name
     module = f"warp_ep_simd{W}" + ("" if L.precision == "float32" else "_" + L.precision) + \
-        ("_objects" if objects else "")
+        ("_objects" if objects else "") + ("_rk4" if stages else "")
 
     @wp.struct
     class LaneScratch:
@@ -88,11 +90,11 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
         f_f: L.Comp
         tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
         qdd: wp.array2d(dtype=lane)
-        # RK4's stage state and weighted sums, [group, dof] (1 x 1 placeholders under Euler)
-        q_stage: wp.array2d(dtype=lane)
-        qd_stage: wp.array2d(dtype=lane)
-        sum_v: wp.array2d(dtype=lane)
-        sum_a: wp.array2d(dtype=lane)
+        if stages:  # RK4's stage state and weighted sums, [group, dof]
+            q_stage: wp.array2d(dtype=lane)
+            qd_stage: wp.array2d(dtype=lane)
+            sum_v: wp.array2d(dtype=lane)
+            sum_a: wp.array2d(dtype=lane)
 
     @wp.func
     def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
@@ -557,4 +559,4 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
                            link=link,
                            body_velocities=body_velocities, world_point=world_point,
                            body_momentum=body_momentum, gait=gait, objects=lane_objects,
-                           module=module)
+                           stages=stages, module=module)

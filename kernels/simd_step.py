@@ -68,16 +68,17 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     """The lane time step's kernels over the world-frame ABA (simd.py; module ``simd.module``,
     at one lane ``simd.module + "_world"``) or, ``link_frame``, over the link-frame ABA
     (simd_link.py; one lane only, module ``simd.module``), integrating by semi-implicit Euler
-    or, ``integrator="rk4"``, by classical RK4 (module name + ``"_rk4"``: the Euler kernels'
-    code stays exactly as measured)."""
+    or, ``integrator="rk4"``, by classical RK4 (over lane dynamics built with its stage
+    arrays, ``make_simd(stages=True)``, modules of their own)."""
     W = L.width
     if link_frame and W != 1:
         raise ValueError("the link-frame time step is built at one lane per thread only")
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
     rk4 = integrator == "rk4"
-    module = simd.module + ("_world" if W == 1 and not link_frame else "") + \
-        ("_rk4" if rk4 else "")
+    if rk4 != simd.stages:
+        raise ValueError("RK4 needs the lane dynamics built with its stage arrays (stages)")
+    module = simd.module + ("_world" if W == 1 and not link_frame else "")
     dynamics = simd.link.forward_dynamics if link_frame else simd.forward_dynamics
     objects = simd.objects  # the free cylinder and boxes (simd_objects.py), or None
     if link_frame and objects is not None:
