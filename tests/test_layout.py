@@ -78,13 +78,13 @@ def test_body_major_forward_dynamics_is_bit_identical():
 
 
 def test_gpu_layout_benchmark_runs_on_cpu(capsys):
-    """tests/gpu/bench_layout.py, as a smoke test on the CPU: one JSON line per layout."""
+    """benchmarks/memory_layouts.py, as a smoke test on the CPU: one JSON line per layout."""
     import importlib.util
     import json
     from pathlib import Path
 
-    path = Path(__file__).parent / "gpu" / "bench_layout.py"
-    spec = importlib.util.spec_from_file_location("bench_layout", path)
+    path = Path(__file__).parents[1] / "benchmarks" / "memory_layouts.py"
+    spec = importlib.util.spec_from_file_location("memory_layouts", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     module.main(["--device", "cpu", "--model", "arm3", "--batch", "64", "--steps", "20",

@@ -44,7 +44,7 @@ def check(t, hand, target, **options):
 
 
 def benchmark_reaches(n: int, seed: int = 0):
-    """The benchmark of tests/perf/score_rate.py: minimum-jerk reaches plus 1 mm white noise."""
+    """The benchmark of benchmarks/score_rate.py: minimum-jerk reaches plus 1 mm white noise."""
     t = np.linspace(0, 1, 201)
     s = 10 * t**3 - 15 * t**4 + 6 * t**5
     start = np.array([0.02, -0.22, 0.67])

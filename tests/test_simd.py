@@ -371,7 +371,7 @@ def test_the_contact_models_time_step_is_the_world_frame_kernel(monkeypatch):
 
 
 def test_cost_model_counts_the_chain_links_the_kernel_hands_over():
-    """tests/perf/cost_model.py counts the hand-over's savings from the topology on its own
+    """benchmarks/cost_model.py counts the hand-over's savings from the topology on its own
     (docs/performance.md quotes it); it must name the same links as warp_ep.simd._chain_child,
     and the hand-over must lower the one-lane byte count."""
     import importlib.util
@@ -379,7 +379,7 @@ def test_cost_model_counts_the_chain_links_the_kernel_hands_over():
 
     from warp_ep.simd import _chain_child
 
-    path = Path(__file__).parent / "perf" / "cost_model.py"
+    path = Path(__file__).parents[1] / "benchmarks" / "cost_model.py"
     spec = importlib.util.spec_from_file_location("cost_model", path)
     cost_model = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cost_model)

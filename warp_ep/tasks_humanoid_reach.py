@@ -35,7 +35,7 @@ _PARAMS = {
 
 #: the plans of the last few target sets planned in this process: every shard of a K x B x
 #: target grid holds the same targets, so a sweep worker plans them for its first shard only
-#: (planning costs about 5-8 ms per target on one CPU core, tests/perf/plan_rate.py)
+#: (planning costs about 5-8 ms per target on one CPU core, benchmarks/plan_rate.py)
 _PLANS: dict = {}
 _PLANS_KEPT = 4
 

@@ -1,6 +1,6 @@
 """Reach-scoring rate: instances/s of ``score_reach`` on the benchmark input (not a test).
 
-    .venv/bin/python tests/perf/score_rate.py [--n 65536] [--repeat 3] [--reference 2000]
+    python benchmarks/score_rate.py [--n 65536] [--repeat 3] [--reference 2000]
 
 The benchmark: 65536 humanoid-like reaches, 201 frames over 1 s, minimum-jerk paths from one
 start to uniformly drawn targets plus 1 mm white noise (the noise makes about 50 local speed
@@ -61,7 +61,7 @@ def main() -> None:
     print(f"score_reach: {args.n} instances in {seconds:.2f} s = {args.n / seconds:,.0f} "
           f"instances/s (best of {args.repeat}, one core; CPU time {cpu:.2f} s)")
     if args.reference:
-        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
         from reach_reference import score_reach_reference
 
         m = min(args.reference, args.n)

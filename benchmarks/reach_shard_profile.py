@@ -1,6 +1,6 @@
 """Where one shard of the humanoid-reach sweep task spends its time (cProfile, cumulative).
 
-    python tests/perf/reach_shard_profile.py [N] [ROWS] [DEVICE]
+    python benchmarks/reach_shard_profile.py [N] [ROWS] [DEVICE]
 
 N instances (default 8192) with random stiffness and damping scales and 100 random targets, as
 a shard of sweeps/humanoid_reach_1m.toml; a 64-instance run first compiles the kernels. Prints

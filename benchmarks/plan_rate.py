@@ -1,7 +1,7 @@
 """Seconds to plan N humanoid reaches (the minimum-energy EP of Eq. 3 with its Torres-Zipser warm
 start, float64, one CPU core), as the humanoid-reach sweep task plans a shard's targets.
 
-    python tests/perf/plan_rate.py [N ...]     (default: 1 8 100 400)
+    python benchmarks/plan_rate.py [N ...]     (default: 1 8 100 400)
 """
 
 import sys

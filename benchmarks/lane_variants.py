@@ -1,17 +1,23 @@
-"""The engine's lane kernels on CUDA at several widths, block sizes and register caps, side by
-side in one process.
+"""The engine's time step in its variants (lanes, block size, register cap, frame), one process.
 
-On the GPU machine:   python tests/gpu/bench_lanes.py [--model humanoid] [--width 1]
-CPU smoke test:       python tests/gpu/bench_lanes.py --device cpu --batch 16 --steps 20 --width 8
+Lanes per thread, threads per block, register caps, link- or world-frame ABA, timed back to
+back on one device.
 
-One JSON line per (model, batch, kernel): "lanes_W" is kernels/simd_step.py with W instances
-per thread (21-entry symmetric inertias, 3x3 rotations; one thread per instance at W = 1). Timed as ``warp-ep bench`` (warp_ep.bench): the whole simulate call (rest lengths,
-uploads, the launch, read-back, energy of the two recorded frames) after a 10-step warm-up that
-excludes compilation, median of --repeats. On CUDA a "kernel_info" line per kernel: registers
-per thread and spilled (local) bytes. --max-registers N builds both one-lane time steps at
-register cap N instead of kernels/simd_step.py's; --world-frame runs every model on the
-world-frame one-lane kernel, also those that warp_ep.simd.uses_link_frame sends to the link
-frame.
+    python benchmarks/lane_variants.py [--model humanoid] [--batch 131072] [--steps 4000]
+        [--width 1] [--block-dim N] [--max-registers N] [--world-frame] [--repeats 1]
+    python benchmarks/lane_variants.py --device cpu --model arm3 --batch 16 --steps 20 --width 8
+        (CPU smoke test)
+
+One JSON line per (model, batch, variant): "lanes_W" is kernels/simd_step.py with W instances
+per thread (W = 1: one instance per thread, the CUDA default; W = 8: the CPU's). Timed as
+``warp-ep bench`` times its whole call (warp_ep.bench: rest lengths, uploads, the launches,
+read-back, energy of the two recorded frames) after a 10-step warm-up that excludes
+compilation, median of --repeats; long runs (131072 x 4000 steps) amortise the set-up, so
+their rate is the time step's own. On CUDA a final "kernel_info" line gives each time step's
+registers per thread and spilled (local) bytes. --max-registers N builds both one-lane time
+steps at register cap N instead of kernels/simd_step.py's; --world-frame runs every model on
+the world-frame one-lane kernel, also those that warp_ep.simd.uses_link_frame sends to the
+link frame.
 """
 
 import argparse
@@ -52,7 +58,7 @@ def launcher(block_dim):
 def kernel_info(device, widths, block_dims=(None,)):
     """Registers and spilled bytes of each kernel as compiled for the block sizes that ran
     (None: the module's default, 256). Asking for another block size would compile the whole
-    module again for it (~45 s for a lane module, session 7 did so by mistake)."""
+    module again for it (~45 s for a lane module)."""
     from warp._src.context import get_cuda_kernel_properties  # not public API, hence guarded
 
     from warp_ep.kernels import get_simd_kernels

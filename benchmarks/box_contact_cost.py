@@ -1,7 +1,7 @@
 """What the box contacts cost: simulate-kernel CPU time of reaches without boxes, with a box far
 away (every capsule rejected by the bounding test) and with a box they press into.
 
-    python tests/perf/box_rate.py MODEL BATCH STEPS [REPEATS]
+    python benchmarks/box_contact_cost.py MODEL BATCH STEPS [REPEATS]
 
 MODEL is arm3 (targets in front of the shoulder, inside a desk) or humanoid (targets 1 cm
 inside a table top). Prints one JSON line per case: median of REPEATS (default 3) runs after a

@@ -1,7 +1,10 @@
 """Instance-major against body-major per-instance arrays, side by side in one process.
 
-On the GPU machine:   python tests/gpu/bench_layout.py
-CPU smoke test:       python tests/gpu/bench_layout.py --device cpu --batch 256 --steps 20
+    python benchmarks/memory_layouts.py [--model M] [--batch N] [--steps 1000]   (CUDA)
+    python benchmarks/memory_layouts.py --device cpu --model arm3 --batch 256 --steps 20
+
+Body-major (the instance axis innermost, warp_ep.simulator.layout_for) is what CUDA runs;
+instance-major is what the CPU runs.
 
 One JSON line per (model, batch, layout): model, device, layout, batch, steps,
 instance_steps_per_s (median of --repeats runs after a warm-up, see warp_ep.bench). The two

@@ -1,13 +1,14 @@
-"""Registers and local-memory (spill) bytes per thread of each kernel in Warp's compiled cubins,
-read here, without a GPU, from the cubins that tests/gpu/aot_compile.py writes.
+"""Registers and spilled bytes per thread of each kernel in Warp's compiled cubins, no GPU needed.
 
-    python tests/gpu/cubin_info.py .gpu/cache [NAME_FILTER]
+Reads the cubins that benchmarks/aot_compile.py (or a CUDA run) writes into a Warp kernel cache.
+
+    python benchmarks/cubin_registers.py CACHE_DIR [NAME_FILTER]
 
 One JSON line per kernel: module folder, kernel, registers, frame bytes (the per-thread local
 memory the compiler allocates: spills and local arrays), and the SMs' resident 256-thread
 blocks that the registers allow (65536 registers per SM, at most 2048 threads). The values are
 the cubin's own attributes (section ``.nv.info``: EIATTR_REGCOUNT 0x2f and EIATTR_FRAME_SIZE
-0x11, each a (symbol, value) pair), so the GPU's figures (bench_lanes.py's kernel_info) need
+0x11, each a (symbol, value) pair), so the GPU's figures (lane_variants.py's kernel_info) need
 not wait for a device call.
 """
 

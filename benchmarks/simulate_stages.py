@@ -1,16 +1,17 @@
-"""Where the whole ``simulate`` call's time goes besides its time-stepping launch.
+"""Where the whole ``simulate`` call's time goes besides its time-stepping launches.
 
-    python tests/gpu/fixed_cost.py [--model humanoid] [--batch 65536] [--steps 1000] [--device cuda]
-    python tests/gpu/fixed_cost.py --device cpu --cuda-like --steps 2   (the GPU path's host work)
+    python benchmarks/simulate_stages.py [--model humanoid] [--batch 65536] [--steps 1000] [--device cuda]
+    python benchmarks/simulate_stages.py --device cpu --cuda-like --batch 4096 --steps 2
+        (the GPU path's host work, on the CPU)
 
-On CUDA the bench's whole call (humanoid, 65536 x 1000) takes ~0.23 s more than its launches
-(docs/performance.md, "Session 7"; not the memory pool). cProfile cannot tell, since launches
-and copies are asynchronous. Here each stage of the call (rest lengths, model upload, lane
-uploads, allocations, scratch, the kernels by name, read-backs) is wrapped in a timer that
-synchronises the device before and after it; times are exclusive (a stage called inside
-another is not counted twice). Prints one JSON line per repeat: the whole call, each stage's
-seconds and call count, and the unaccounted rest (host work between stages). Synchronising
-costs a little itself, so the sum can exceed the unsynchronised whole call.
+Launches and copies are asynchronous, so cProfile cannot tell where a CUDA call's set-up goes.
+Here each stage of the call (rest lengths, model upload, lane uploads, allocations, scratch,
+the kernels by name, read-backs) is wrapped in a timer that synchronises the device before
+and after it; times are exclusive (a stage called inside another is not counted twice).
+Prints one JSON line per repeat: the whole call unsynchronised (as ``warp-ep bench`` times
+it) and synchronised, each stage's seconds and call count, and the unaccounted rest (host work
+between stages). Synchronising costs a little itself, so the sum can exceed the
+unsynchronised whole call.
 """
 
 import argparse

@@ -1,16 +1,17 @@
-"""Compile the engine's CUDA kernels ahead of time, here, for an H100/H200 (sm_90),
-so that a GPU call spends its device time measuring rather than compiling (NVRTC takes ~45 s
-per lane module on one core; Warp's NVRTC needs no GPU and no driver).
+"""Compile the engine's CUDA kernels for an H100/H200 (sm_90) ahead of time, on any machine.
 
-    python tests/gpu/aot_compile.py CACHE_DIR [--block-dim N] [--check]
+A GPU run then loads cubins instead of spending its time compiling (NVRTC takes ~45 s per lane
+module on one core; Warp's NVRTC needs no GPU and no driver).
+
+    python benchmarks/aot_compile.py CACHE_DIR [--max-registers N] [--block-dim N] [--check]
 
 writes Warp's kernel cache layout under CACHE_DIR/<warp version>/; on the GPU machine copy it
 into ~/.cache/warp (or set WARP_CACHE_PATH=CACHE_DIR), and Warp loads the cubins instead of
 compiling, as long as the module hashes match (same sources, same options). The register caps
 of the one-lane time steps (CUDA_MAX_REGISTERS and CUDA_MAX_REGISTERS_WORLD, kernels/simd_step.py)
-are part of the hash: --max-registers N compiles both at cap N (bench_lanes.py --max-registers
+are part of the hash: --max-registers N compiles both at cap N (lane_variants.py --max-registers
 N), once per cap to be timed. So is the block size (Warp compiles a module per block
-size): --block-dim N for launches with N threads per block (bench_lanes.py --block-dim N; the
+size): --block-dim N for launches with N threads per block (lane_variants.py --block-dim N; the
 default is Warp's 256). The modules are those of the float32 Euler runs without objects
 (the benchmarks); the others (float64, RK4, the cylinder and boxes) compile on first use.
 """

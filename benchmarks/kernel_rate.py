@@ -1,13 +1,13 @@
 """Instance-steps per CPU-second of the simulate kernel alone, for comparing kernel versions on a
 shared machine.
 
-    python tests/perf/kernel_rate.py MODEL BATCH STEPS [REPEATS] [PRECISION]
+    python benchmarks/kernel_rate.py MODEL BATCH STEPS [REPEATS] [PRECISION]
 
 Prints one JSON line. Unlike ``warp-ep bench`` (wall clock of a whole ``simulate`` call, set-up
 included), this times only the ``simulate`` kernel launches and uses the calling thread's CPU
 time (Warp runs CPU kernels in the calling thread), so other processes competing for the cores
 distort it much less. Median of REPEATS (default 5) runs after a compile-and-warm-up run.
-To compare two commits, run it in a checkout of each, alternately. PRECISION is ``float32``
+To compare two versions of the code, run it in a checkout of each, alternately. PRECISION is ``float32``
 (default: 8 lanes per thread) or ``float64`` (one lane).
 """
 
