@@ -110,7 +110,7 @@ def test_walk_writes_a_run_folder_with_contact_forces(tmp_path):
 
 
 def test_humanoid_reaches_over_a_table_with_a_via_point(tmp_path):
-    """Issue 3 item 3: the 3-D reach around an obstacle. The hand starts below a table top and
+    """The 3-D reach around an obstacle. The hand starts below a table top and
     the target is above it: the direct reach cuts through the table's near edge, the via-point
     reach (EP 1 at the corner of the table grown by the clearance, then the target) passes it.
     Springs at twice their default stiffness (with the defaults the arm sags ~1 cm less clear)."""

@@ -186,8 +186,8 @@ def test_cuda_lane_kernel_matches_the_cpu_lane_kernel(model_name):
     # Away from divergence the devices agree on every status; the marginal instances of the
     # random walker batch are the exception: nvcc contracts a * b + c into FMAs where the CPU
     # compiler does not, and a walker on the edge of diverging (random EPs, chattering contacts)
-    # may diverge on one device only (H100 and H200, 2026-12-13: 34 of 512 diverged on the CPU,
-    # 29 on CUDA, 24 on both; the same 29 on CUDA with the commit before the fused tree pass)
+    # may diverge on one device only (H100 and H200: 34 of 512 diverged on the CPU, 29 on CUDA,
+    # 24 on both)
     diverged = (cpu.status == DIVERGED) | (gpu.status == DIVERGED)
     assert (cpu.status == gpu.status)[~diverged].all()
     n_diverged = ((cpu.status == DIVERGED).sum(), (gpu.status == DIVERGED).sum())

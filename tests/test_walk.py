@@ -117,7 +117,7 @@ def test_short_contact_gaps_are_closed():
 
 @pytest.mark.slow
 def test_the_shipped_defaults_walk_like_a_person():
-    """Issue 3's walking check: with the shipped WALK_PARAMS the humanoid takes >= 20 steps
+    """The walking check: with the shipped WALK_PARAMS the humanoid takes >= 20 steps
     without falling at human speed, cadence and stance fraction, near the normative curves."""
     run = run_walk({}, duration=15.0, dt=5e-4, record_every=1)
     s = {k: float(np.asarray(v, dtype=float)[0]) for k, v in run.scores.items()}
@@ -127,7 +127,7 @@ def test_the_shipped_defaults_walk_like_a_person():
     assert 90.0 <= s["cadence"] <= 130.0
     assert 0.55 <= s["stance_fraction"] <= 0.68
     assert s["flight_fraction"] == 0.0
-    assert s["joint_rmse"] < 10.0  # the issue's target (9.7 deg measured over 20 s)
+    assert s["joint_rmse"] < 10.0  # the target (9.7 deg measured over 20 s)
 
 
 @pytest.mark.slow

@@ -59,7 +59,7 @@ SETTLED_FROM = 1.0
 
 
 def perturbed_walkers(N=11, seed=1):
-    """The shipped walking parameters (stage 9, sweeps/walk_defaults.json) in instance 0, the
+    """The shipped walking parameters (sweeps/walk_defaults.json) in instance 0, the
     others with start speed, foot placement gain, swing angle and push perturbed by ~3 % and
     shorter least swing times (down to 80 ms), so that their reach phases end on the swing
     foot's touchdown rather than on time."""
