@@ -44,10 +44,10 @@ from .status import DIVERGED, FALLEN, RUNNING
 #: the link-frame kernel (simd_link.py: models without ground contact) and the world-frame one
 #: (simd.py: models with ground contact, a fall test or springs across several joints). Fewer
 #: registers let more warps share an SM (an H100 SM has 65536: 2 blocks of 256 threads at <= 128
-#: each, 1 above) at the price of spills. Measured on an H100 (docs/performance.md, "Session 8"),
-#: 131072 x 4000 steps, M/s: humanoid on the link frame, cap 128 (80 B spilled) 167.9; walker on
-#: the world frame, no cap (160 registers) 82.6, cap 128 (64 B spilled) 88.6. (Session 7, before
-#: pass 2 ran one chain at a time, the walker was best uncapped: 76.7 against 72.7.)
+#: each, 1 above) at the price of spills. Measured at 131072 x 4000 steps (docs/performance.md),
+#: M/s: humanoid on the link frame, cap 128 (80 B spilled) 167.9 on an H100, 166.4 on an H200,
+#: where no cap (165 registers) gave 136.7 and cap 80 126.5; walker on the world frame (H100),
+#: no cap (160 registers) 82.6, cap 128 (64 B spilled) 88.6.
 CUDA_MAX_REGISTERS = 128
 CUDA_MAX_REGISTERS_WORLD = 128
 
