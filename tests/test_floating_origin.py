@@ -1,4 +1,4 @@
-"""The floating origin of the planar base (kernels/step.py): the step kernel keeps the forward
+"""The floating origin of the planar base (recentre in kernels/simd_step.py): the time step keeps the forward
 slide within a span of the origin, so a float32 walker does not lose its precision far out."""
 
 import numpy as np

@@ -123,7 +123,7 @@ def test_body_major_layout_is_bit_identical_for_a_grasp():
 
 
 def test_body_major_layout_is_bit_identical_for_the_walking_rule():
-    """The state-dependent gait EPs (kernels/gait.py) with ground contact, in the CUDA layout."""
+    """The state-dependent gait EPs (kernels/simd_gait.py) with ground contact, in the CUDA layout."""
     from warp_ep.walk import run_walk
 
     kw = dict(duration=0.8, dt=5e-4, record_every=20)
