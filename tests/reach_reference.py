@@ -1,8 +1,8 @@
 """Reference implementation of :func:`warp_ep.scores.score_reach`: one instance at a time.
 
-This is the per-instance code that ``score_reach`` used before it was vectorised (a Python loop
-over instances calling ``_score_one``), kept verbatim so that the tests can check that the
-batched code gives the same numbers. It uses the single-trajectory functions of
+A Python loop over instances calling ``_score_one``, written independently of the batched
+array code of ``warp_ep/scores/reach_batch.py``, so that the tests can check that the batched
+code gives the same numbers. It uses the single-trajectory functions of
 ``warp_ep.scores.smoothness`` and ``warp_ep.scores.reach.movement_window_indices``.
 """
 
