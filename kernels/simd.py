@@ -14,12 +14,15 @@ dynamics by the articulated-body algorithm (Featherstone 2008, Table 7.1), solvi
 
 pass 2, leaves to root:  I^A_i = I_i + (children's terms),
                          p^A_i = v_i x* I_i v_i - f_ext_i + (children's terms),
-                         U_i = I^A_i S_i,   D_i = S_i . U_i,   u_i = tau_i - S_i . p^A_i
+                         U_i = I^A_i S_i,   D_i = S_i . U_i + a_i,   u_i = tau_i - S_i . p^A_i
                          I^A_p += I^A_i - U_i U_i^T / D_i
                          p^A_p += p^A_i + (I^A_i - U_i U_i^T / D_i) c_i + U_i u_i / D_i
 pass 3, root to leaves:  a'_i = a_p + c_i,   qdd_i = (u_i - U_i . a'_i) / D_i,
                          a_i = a'_i + S_i qdd_i,  with a_world = (0, -g) (gravity as a base
                          acceleration).
+
+a_i is joint i's armature (Model.joint_armature): a diagonal term of the joint-space mass
+matrix, which the ABA takes in D_i (it is the recursion's joint-space pivot).
 
 Springs (muscle mode, the paper's): spring ``s`` joins point ``a`` on body ``A`` to point ``b``
 on body ``B``; with ``u = (b - a) / l`` the tension ``F = K (l - l_r) + B dl/dt`` pulls ``b`` by
@@ -406,13 +409,15 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
     def hand_to_parent(m: ModelArrays, g: int, b: int, inertia: lane_inertia, force_n: lane3,
                        force_f: lane3, s: LaneScratch):
         """Pass 2 at body b from the complete I^A_b, p^A_b: stores U_b = I^A_b S_b,
-        1/D_b = 1 / (S_b . U_b) and u_b = tau_b - S_b . p^A_b, and returns b's share of its
-        parent's sums, I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D (meaningless for a
-        root, whose caller ignores it)."""
+        1/D_b = 1 / (S_b . U_b + a_b) with the armature a_b (a diagonal term of the mass
+        matrix, which the ABA adds to D_b) and u_b = tau_b - S_b . p^A_b, and returns b's share
+        of its parent's sums, I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D
+        (meaningless for a root, whose caller ignores it)."""
         S_top = L.load3(s.s_top, g, b)
         S_bottom = L.load3(s.s_bottom, g, b)
         U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
-        d_inv = wp.cw_div(lane(real(1.0)), L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom))
+        D = L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom) + lane(m.joint_armature[b])
+        d_inv = wp.cw_div(lane(real(1.0)), D)
         u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
         L.store3(s.u_top, g, b, U_top)
         L.store3(s.u_bottom, g, b, U_bottom)

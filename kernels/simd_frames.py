@@ -4,10 +4,12 @@ The lane time step (simd_step.py) records q, qd and the rest lengths in force; t
 each recorded frame's mechanical energy and end-effector position from them afterwards, one
 launch per frame over all groups, with the lane kinematics of simd.py:
 
-    E = sum_b ( 1/2 v_b . I_b v_b  -  m_b g . c_b )  +  sum_k 1/2 K_k (l_k - l_r,k)^2
+    E = sum_b ( 1/2 v_b . I_b v_b  +  1/2 a_b qd_b^2  -  m_b g . c_b )
+        +  sum_k 1/2 K_k (l_k - l_r,k)^2
 
 (dynamics.mechanical_energy and springs.spring_energy over lanes: v_b the body's spatial
-velocity, I_b its spatial inertia at the world origin, c_b its world centre of mass; l_k the
+velocity, I_b its spatial inertia at the world origin, a_b its joint's armature, c_b its world
+centre of mass; l_k the
 spring's length, or the joint angle for joint springs), and the hand as kinematics.world_point
 of the model's end-effector point. Frames of stopped lanes are NaN and stay NaN.
 
@@ -54,7 +56,9 @@ def make_simd_frames(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamesp
         energy = lane()
         for b in range(m.n_dof):
             _inertia, com, w, v, mom_top, mom_bottom = simd.body_momentum(m, g, b, s)
-            kinetic = real(0.5) * (L.dot3(w, mom_top) + L.dot3(v, mom_bottom))
+            # the armature's 1/2 a qd^2 with the bodies' 1/2 v . I v (it is in the mass matrix)
+            kinetic = real(0.5) * (L.dot3(w, mom_top) + L.dot3(v, mom_bottom)
+                                   + m.joint_armature[b] * L.mul(qd[g, b], qd[g, b]))
             energy = energy + kinetic - m.body_mass[b] * L.dot3_const(m.gravity, com)
         return energy + spring_energy(m, p, g, q, rest, s)
 

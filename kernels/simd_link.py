@@ -19,7 +19,7 @@ Per body b with parent p (a root's parent is the world), in b's frame:
   and each muscle spring joining b to p (Eq. 6) in p's frame, its force on b taken to b's frame
   (f_b = R^T F, n_b = point_b x f_b) and on p kept in p's (-F, -point_a x F);
 * pass 2 (leaves to root): c_b = v_b x S_b qd_b, p_b = v_b x* I_b v_b - f_b with the constant
-  I_b, I^A_b = I_b + sum of the children's shares, U_b = I^A_b S_b, D_b = S_b . U_b,
+  I_b, I^A_b = I_b + sum of the children's shares, U_b = I^A_b S_b, D_b = S_b . U_b + armature,
   u_b = tau_b - S_b . p^A_b, and b's share of p's sums X_b^T I^a X_b and X_b^T p^a with
   I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D;
 * pass 3 (root to leaves): a_b = X_b a_p + c_b (a_world = -g), qdd_b = (u_b - U_b . a_b) / D_b,
@@ -248,7 +248,9 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         inertia = inertia + children_inertia
         s_top, s_bottom = motion_subspace(m, b)
         U_top, U_bottom = L.inertia_apply(inertia, s_top, s_bottom)
-        d_inv = wp.cw_div(lane(real(1.0)), L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom))
+        # + the armature: a diagonal term of the mass matrix (simd.py)
+        D = L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom) + lane(m.joint_armature[b])
+        d_inv = wp.cw_div(lane(real(1.0)), D)
         u = -L.dot3(s_top, force_n) - L.dot3(s_bottom, force_f)
         if p.spring_mode != 0:
             u = u + s.tau[g, b]

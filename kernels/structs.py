@@ -24,6 +24,7 @@ def make_structs(T: SimpleNamespace) -> SimpleNamespace:
         joint_rot: wp.array(dtype=mat33)
         joint_lower: wp.array(dtype=scalar)
         joint_upper: wp.array(dtype=scalar)
+        joint_armature: wp.array(dtype=scalar)  # added to the mass matrix's diagonal
         body_mass: wp.array(dtype=scalar)
         body_com: wp.array(dtype=vec3)
         body_inertia: wp.array(dtype=mat33)

@@ -120,10 +120,12 @@ def ground_forces(model, q, qd, ground):
 
 
 def forward_dynamics(model, q, qd, rest, K, B, ground=None):
+    """qdd from (M + diag(armature)) qdd = tau - C qd."""
     tau = generalized_forces(model, q, qd, rest, K, B)
     if ground is not None:
         tau = tau + ground_forces(model, q, qd, ground)
-    return np.linalg.solve(mass_matrix(model, q), tau - coriolis(model, q, qd))
+    M = mass_matrix(model, q) + np.diag(model.joint_armature)
+    return np.linalg.solve(M, tau - coriolis(model, q, qd))
 
 
 def random_tree_model(seed=0, n_bodies=7):

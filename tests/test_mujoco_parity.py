@@ -1,5 +1,8 @@
 """MuJoCo as the oracle: the exported MJCF, same springs and ramp, the same integrator in both
-(semi-implicit Euler, the engine's default, with MuJoCo's implicit damping off; and RK4)."""
+(semi-implicit Euler, the engine's default, with MuJoCo's implicit damping off; and RK4); joint
+armature in both."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -90,3 +93,60 @@ def test_mujoco_parity_without_gravity_and_with_large_velocities():
     ref = mujoco_ref.simulate(model, q0, qd0, K, B, l0, l0, np.ones(N, dtype=int), steps=1000,
                               record_every=50, gravity=False)
     assert np.abs(ours.q - ref["q"]).max() < 1e-6
+
+
+def with_armature(model, seed):
+    """``model`` with a random armature of 0.01-0.05 kg m^2 on every joint (kg on a slide)."""
+    rng = np.random.default_rng(seed)
+    return replace(model, joint_armature=rng.uniform(0.01, 0.05, model.n_dof))
+
+
+def humanoid_reaches(model, N=2, seed=5):
+    """test_humanoid_reach_matches_mujoco_euler's batch: every joint ramped to a random posture
+    near the start, the model's own springs each scaled by up to +-30 %."""
+    rng = np.random.default_rng(seed)
+    q0 = np.tile(model.q_initial, (N, 1))
+    ep_q = np.clip(q0 + rng.uniform(-0.3, 0.3, size=q0.shape), model.joint_lower,
+                   model.joint_upper)
+    K = model.spring_stiffness * rng.uniform(0.7, 1.3, size=(N, model.n_springs))
+    B = model.spring_damping * rng.uniform(0.7, 1.3, size=(N, model.n_springs))
+    return ep_q, K, B, np.array([200, 400])[:N]
+
+
+def engine_and_mujoco(model, ep_q, K, B, T, engine, **mujoco_options):
+    """q of 1 s on the engine (float64, integrator ``engine``) and in MuJoCo
+    (mujoco_ref.simulate's ``mujoco_options``)."""
+    batch = Batch.build(model, ep_q, stiffness=K, damping=B, ramp_steps=T)
+    ours = simulate(batch, duration=1.0, dt=1e-3, integrator=engine, precision="float64",
+                    record_every=10)
+    l_init = rest_lengths(model, batch.q_initial, K)
+    l_ep = rest_lengths(model, ep_q, K)
+    ref = mujoco_ref.simulate(model, batch.q_initial, batch.qd_initial, K, B, l_init, l_ep, T,
+                              steps=1000, dt=1e-3, record_every=10, **mujoco_options)
+    assert np.abs(ref["q"][:, -1] - ref["q"][:, 0]).max() > 0.2  # it really moved
+    return ours.q, ref["q"]
+
+
+def parity_cases():
+    arm = with_armature(ARM, seed=1)
+    humanoid = with_armature(get_model("humanoid"), seed=2)
+    ep_q, K, B, T = random_reaches(4, seed=11)
+    return {"arm3": (arm, ep_q, K, B, T), "humanoid": (humanoid, *humanoid_reaches(humanoid))}
+
+
+PARITY_CASES = parity_cases()
+
+
+@pytest.mark.parametrize("name", list(PARITY_CASES))
+def test_armature_matches_mujoco_euler(name):
+    """Armature alone (damping explicit in both): the engine's "euler" in float64 against
+    MuJoCo's Euler with eulerdamp off, the armature exported as each joint's ``armature``
+    (measured: 7e-16 rad for arm3, 6e-11 for the humanoid, as much as without armature; the
+    engine without the armature is 0.16 and 0.29 rad off)."""
+    model, ep_q, K, B, T = PARITY_CASES[name]
+    ours, ref = engine_and_mujoco(model, ep_q, K, B, T, "euler", integrator="Euler")
+    assert np.abs(ours - ref).max() < 1e-9, np.abs(ours - ref).max()
+    # and the armature matters at that tolerance: without it the engine is far off
+    bare, _ = engine_and_mujoco(replace(model, joint_armature=np.zeros(model.n_dof)), ep_q,
+                                K, B, T, "euler", integrator="Euler")
+    assert np.abs(bare - ref).max() > 1e-4

@@ -200,6 +200,7 @@ def upload_model(model: Model, device: str, precision: str):
     arrays.joint_rot = to_device(model.joint_rot, T.mat33, device)
     arrays.joint_lower = to_device(model.joint_lower, T.scalar, device)
     arrays.joint_upper = to_device(model.joint_upper, T.scalar, device)
+    arrays.joint_armature = to_device(model.joint_armature, T.scalar, device)
     arrays.body_mass = to_device(model.body_mass, T.scalar, device)
     arrays.body_com = to_device(model.body_com, T.vec3, device)
     arrays.body_inertia = to_device(model.body_inertia, T.mat33, device)

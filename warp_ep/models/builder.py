@@ -32,6 +32,7 @@ class _Body:
     inertia: np.ndarray
     capsule: tuple[np.ndarray, np.ndarray, float] | None
     q_initial: float
+    armature: float = 0.0
 
 
 @dataclass
@@ -66,11 +67,14 @@ class ModelBuilder:
     def add_body(self, name: str, parent: int, *, joint_type: int = REVOLUTE,
                  axis=(0.0, 0.0, 1.0), pos=(0.0, 0.0, 0.0), rot=None,
                  limits=(-np.pi, np.pi), mass: float = 0.0, com=(0.0, 0.0, 0.0),
-                 inertia=None, capsule=None, q_initial: float = 0.0) -> int:
+                 inertia=None, capsule=None, q_initial: float = 0.0,
+                 armature: float = 0.0) -> int:
         """Add a body joined to ``parent`` (-1 = world) by one joint; returns its index.
 
         ``inertia`` is a 3-vector of principal moments or a 3x3 matrix about the centre of mass
-        in the body frame; ``capsule`` is ``(from, to, radius)`` in the body frame.
+        in the body frame; ``capsule`` is ``(from, to, radius)`` in the body frame;
+        ``armature`` (kg m^2, or kg for a prismatic joint) is added to the joint's diagonal
+        entry of the mass matrix (Model.joint_armature).
         """
         if name in (b.name for b in self._bodies):
             raise ModelError(f"body name {name!r} is used twice in model {self.name!r}")
@@ -91,6 +95,8 @@ class ModelBuilder:
             raise ModelError(f"body {name!r}: joint limits {limits!r} must satisfy lower < upper")
         if not (np.isfinite(mass) and mass >= 0.0):
             raise ModelError(f"body {name!r}: mass {mass!r} must be finite and >= 0")
+        if not (np.isfinite(armature) and armature >= 0.0):
+            raise ModelError(f"body {name!r}: armature {armature!r} must be finite and >= 0")
         if inertia is None:
             inertia = np.zeros((3, 3))
         inertia = np.asarray(inertia, dtype=float)
@@ -108,7 +114,7 @@ class ModelBuilder:
         self._bodies.append(_Body(name, parent, joint_type, axis / norm,
                                   _vec3(pos, f"body {name!r} pos"), rot, lower, upper,
                                   float(mass), _vec3(com, f"body {name!r} com"), inertia,
-                                  capsule, float(q_initial)))
+                                  capsule, float(q_initial), float(armature)))
         return len(self._bodies) - 1
 
     def body_index(self, name: str) -> int:
@@ -196,6 +202,7 @@ class ModelBuilder:
             end_effector_point=_vec3(end_effector[1], "end_effector point"),
             gravity=self.gravity,
             q_initial=np.array([b.q_initial for b in bodies]),
+            joint_armature=np.array([b.armature for b in bodies]),
             contact_body=np.array([c[1] for c in self._contacts], dtype=np.int32),
             contact_point=np.array([c[2] for c in self._contacts]).reshape(-1, 3),
             contact_radius=np.array([c[3] for c in self._contacts]),

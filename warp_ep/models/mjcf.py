@@ -10,8 +10,9 @@ Mapping
   ``joint_rot``. Body and joint names are ``model.body_names``.
 * **Joints**: one per body, at the body origin: ``hinge`` for REVOLUTE, ``slide`` for PRISMATIC,
   ``axis`` = ``joint_axis`` (body frame, exactly warp_ep's convention: the joint acts after the
-  fixed ``joint_pos``/``joint_rot`` transform). No joint damping, armature, friction loss or
-  stiffness (all 0), because warp_ep has none.
+  fixed ``joint_pos``/``joint_rot`` transform), ``armature`` = ``joint_armature`` (MuJoCo adds
+  it to the mass matrix's diagonal, as warp_ep's ABA adds it to the joint's D_i). No joint
+  damping, friction loss or stiffness (all 0), because warp_ep has none.
 * **Joint limits**: warp_ep applies no joint-limit forces, so by default every joint is written
   with ``limited="false"`` and its ``range`` (radians or metres). MuJoCo stores the range in
   ``jnt_range`` (so it can be read back) but never enforces it. ``limited=True`` writes
@@ -211,6 +212,7 @@ def to_mjcf(model: Model, *, dt: float = 1e-3, integrator: str = "RK4", stiffnes
         jtype = "slide" if model.joint_type[i] == PRISMATIC else "hinge"
         lines.append(f"{pad}  <joint name={name} type=\"{jtype}\" pos=\"0 0 0\" "
                      f"axis=\"{_v(model.joint_axis[i])}\" "
+                     f"armature=\"{_f(model.joint_armature[i])}\" "
                      f"limited=\"{'true' if limited else 'false'}\" "
                      f"range=\"{_f(model.joint_lower[i])} {_f(model.joint_upper[i])}\"/>")
         mass, inertia, note = export_inertial(model, i)

@@ -17,6 +17,9 @@ Conventions
 * Spring ``s`` joins ``spring_point_a[s]`` on body ``spring_body_a[s]`` (``-1`` = a point fixed in
   the world) to ``spring_point_b[s]`` on body ``spring_body_b[s]``; its force is paper Eq. 6,
   ``F = K (l - l_r) + B dl/dt``, pulling the two points together when ``F > 0``.
+* ``joint_armature[i]`` (kg m^2 for a revolute joint, kg for a prismatic one) is added to the
+  joint's diagonal entry of the joint-space mass matrix, as MuJoCo's joint ``armature``: the
+  reflected inertia of a rotor, or simply more inertia on a light joint. Default 0.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+
+from ..errors import InputError
 
 REVOLUTE = 0
 PRISMATIC = 1
@@ -69,8 +74,19 @@ class Model:
     planar_axes: tuple[int, int] | None = None  # world axes of the task plane (x, z) for 2-D tasks
     description: str = ""
     meta: dict = field(default_factory=dict)
+    # (n,) kg m^2 (revolute) or kg (prismatic), added to the mass matrix's diagonal; empty:
+    # zeros (so that models built before armature existed keep their constructor calls)
+    joint_armature: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
+        armature = np.asarray(self.joint_armature, dtype=float).reshape(-1)
+        if armature.size == 0:
+            armature = np.zeros(self.n_dof)
+        if armature.shape != (self.n_dof,) or not np.all(np.isfinite(armature)) \
+                or np.any(armature < 0):
+            raise InputError("joint_armature", self.joint_armature,
+                             f"must be {self.n_dof} finite numbers >= 0 (one per joint)")
+        object.__setattr__(self, "joint_armature", armature)  # (frozen dataclass)
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray):
@@ -128,6 +144,7 @@ class Model:
                     "mass": float(self.body_mass[i]),
                     "com": self.body_com[i].tolist(),
                     "inertia_diag": np.diag(self.body_inertia[i]).tolist(),
+                    "armature": float(self.joint_armature[i]),
                 }
                 for i in range(self.n_dof)
             ],
