@@ -9,8 +9,8 @@ integrator, scene) by the factories: ``lanes`` (lane algebra), ``simd`` (kinemat
 Eq. 4-6, world-frame ABA Eq. 7), ``simd_link`` (the one-lane ABA in link coordinates),
 ``simd_contacts`` (ground), ``simd_objects`` (the free cylinder and static boxes, per lane),
 ``simd_gait`` (the walking balance rule), ``simd_step`` (EP schedule and ramp Eq. 8,
-semi-implicit Euler and RK4, divergence, recorder), ``simd_frames`` (recorded frames' energy
-and hand).
+semi-implicit Euler, RK4 and Euler with implicit damping, divergence, recorder),
+``simd_frames`` (recorded frames' energy and hand).
 
 Posture-level kernels and the scalar laws the engine calls (:func:`get_kernels`, one namespace
 per precision): ``spatial`` (6-D algebra), ``structs`` (the model struct), ``kinematics`` and
@@ -85,12 +85,17 @@ def get_simd_kernels(width: int = 8, precision: str = "float32",
     frames = make_simd_frames(lanes, structs, simd)
 
     @lru_cache(maxsize=None)
+    def build_time_step(link_frame: bool, integrator: str) -> SimpleNamespace:
+        return make_simd_step(lanes, structs, simd, link_frame=link_frame, integrator=integrator)
+
     def time_step(link_frame: bool = False, integrator: str = "euler") -> SimpleNamespace:
         """The time step's kernels: at one lane per thread (CUDA) over the link-frame ABA where
         the model allows it (warp_ep/simd.py decides), else the world-frame one; each
-        (frame, integrator) its own Warp module, compiled on first use."""
-        link_frame = link_frame and width == 1 and not objects  # (objects: world poses)
-        return make_simd_step(lanes, structs, simd, link_frame=link_frame, integrator=integrator)
+        (frame, integrator) its own Warp module, compiled on first use. Built once per
+        (frame, integrator) however the call names them: a second build would register a
+        second set of the same kernels in the module."""
+        link_frame = bool(link_frame) and width == 1 and not objects  # (objects: world poses)
+        return build_time_step(link_frame, integrator)
 
     return SimpleNamespace(width=width, precision=precision, objects=objects, lanes=lanes,
                            simd=simd, gait=simd.gait, step=time_step(width == 1),

@@ -22,7 +22,8 @@ pass 3, root to leaves:  a'_i = a_p + c_i,   qdd_i = (u_i - U_i . a'_i) / D_i,
                          acceleration).
 
 a_i is joint i's armature (Model.joint_armature): a diagonal term of the joint-space mass
-matrix, which the ABA takes in D_i (it is the recursion's joint-space pivot).
+matrix, which the ABA takes in D_i (it is the recursion's joint-space pivot). The integrator
+"eulerdamp" (simd_step.py) adds h D_i, its implicit damping, there too (make_dynamics).
 
 Springs (muscle mode, the paper's): spring ``s`` joins point ``a`` on body ``A`` to point ``b``
 on body ``B``; with ``u = (b - a) / l`` the tension ``F = K (l - l_r) + B dl/dt`` pulls ``b`` by
@@ -43,6 +44,7 @@ instance, never written out.
 """
 
 
+from functools import lru_cache
 from types import SimpleNamespace
 
 import warp as wp
@@ -91,6 +93,9 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
         f_f: L.Comp
         tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
         qdd: wp.array2d(dtype=lane)
+        # "eulerdamp": h * sum of B (dl/dq_b)^2 over the springs at joint b, [group, body]
+        # (1 x 1 placeholder under the other integrators, which never touch it)
+        damping_h: wp.array2d(dtype=lane)
         # RK4's stage state and weighted sums, [group, dof] (1 x 1 placeholders under Euler)
         q_stage: wp.array2d(dtype=lane)
         qd_stage: wp.array2d(dtype=lane)
@@ -265,17 +270,6 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
                 L.store3(s.s_bottom, g, b, axis)
 
     @wp.func
-    def body_velocities(m: ModelArrays, g: int, qd: wp.array2d(dtype=lane), s: LaneScratch):
-        """dynamics.body_velocities over lanes; also clears the body forces."""
-        for b in range(m.n_dof):
-            parent_w, parent_v = parent_velocity(m, g, b, s)
-            _w, _v = body_velocity(g, b, parent_w, parent_v, L.load3(s.s_top, g, b),
-                                   L.load3(s.s_bottom, g, b), qd, s)
-            L.store3(s.f_n, g, b, lane3())
-            L.store3(s.f_f, g, b, lane3())
-            s.tau[g, b] = lane()
-
-    @wp.func
     def spring_force(p: LaneParams, g: int, k: int, a: lane3, b: lane3, va: lane3, vb: lane3,
                      rest: wp.array2d(dtype=lane)):
         """The force on body b of muscle spring k from point a to point b (velocities va, vb):
@@ -288,101 +282,30 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
                                                                           length_rate)
         return L.scale3(unit, -tension)
 
+    # ---- implicit damping ("eulerdamp", simd_step.py) ---------------------------------------
+    # The step solves (M + h D) qdd = f: the damping forces stay in f as they are, and each
+    # joint's D_i, a diagonal term of the joint-space mass matrix like the armature, goes into
+    # the ABA's D_i = S_i . U_i. A spring that joins body b to its parent changes length only
+    # with q_b, so its damping force -B (dl/dt) (dl/dq_b) is -B r^2 qd_b with r = dl/dq_b: its
+    # term of D is B r^2 at joint b alone. The sums, times h, are in s.damping_h.
     @wp.func
-    def tree_pass(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
-                  qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
-        """forward_kinematics, body_velocities and the muscle springs that join a body to its
-        parent (p.body_spring) in one root-to-leaves pass, with the same arithmetic in the same
-        order: a body's rotation, origin, motion subspace and velocity stay in registers for
-        its velocity and its spring, and its force sums start there, so that the spring reloads
-        nothing but its parent's forces (on a GPU the lane kernel is DRAM-bound:
-        docs/performance.md). A body whose parent is the body just done (b - 1: the links of a
-        chain) takes the parent's pose, velocity and forces from registers, not from s. The
-        other springs follow in apply_springs."""
-        prev_rot = lane33()
-        prev_pos = lane3()
-        prev_w = lane3()
-        prev_v = lane3()
-        prev_f_n = lane3()
-        prev_f_f = lane3()
-        for b in range(m.n_dof):
-            parent = m.parent[b]
-            parent_rot = prev_rot
-            parent_pos = prev_pos
-            parent_w = prev_w
-            parent_v = prev_v
-            parent_f_n = prev_f_n
-            parent_f_f = prev_f_f
-            if parent < 0:
-                parent_w = lane3()
-                parent_v = lane3()
-            elif parent != b - 1:
-                parent_rot = L.load33(s.rot, g, parent)
-                parent_pos = L.load3(s.pos, g, parent)
-                parent_w = L.load3(s.vel_w, g, parent)
-                parent_v = L.load3(s.vel_v, g, parent)
-                parent_f_n = L.load3(s.f_n, g, parent)
-                parent_f_f = L.load3(s.f_f, g, parent)
-            rot, pos, s_top, s_bottom = body_frame(m, p, g, b, parent_rot, parent_pos, q, s)
-            w, v = body_velocity(g, b, parent_w, parent_v, s_top, s_bottom, qd, s)
-            f_n = lane3()
-            f_f = lane3()
-            k = p.body_spring[b]
-            if k >= 0:
-                a = L.broadcast3(m.spring_point_a[k])
-                va = lane3()
-                if parent >= 0:
-                    a = parent_pos + L.rotate_const(parent_rot, m.spring_point_a[k])
-                    va = L.point_velocity(parent_w, parent_v, a)
-                point_b = pos + L.rotate_const(rot, m.spring_point_b[k])
-                force_on_b = spring_force(p, g, k, a, point_b, va,
-                                          L.point_velocity(w, v, point_b), rest)
-                f_n = f_n + L.cross3(point_b, force_on_b)
-                f_f = f_f + force_on_b
-                if parent >= 0:
-                    L.store3(s.f_n, g, parent, parent_f_n - L.cross3(a, force_on_b))
-                    L.store3(s.f_f, g, parent, parent_f_f - force_on_b)
-            L.store3(s.f_n, g, b, f_n)
-            L.store3(s.f_f, g, b, f_f)
-            s.tau[g, b] = lane()
-            prev_rot = rot
-            prev_pos = pos
-            prev_w = w
-            prev_v = v
-            prev_f_n = f_n
-            prev_f_f = f_f
+    def unit_vector(a: lane3, b: lane3):
+        """(b - a) / |b - a| (the spring's direction, as in spring_force)."""
+        delta = b - a
+        return L.scale3(delta, wp.cw_div(lane(real(1.0)), L.sqrt(L.dot3(delta, delta))))
 
     @wp.func
-    def apply_springs(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
-                      qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
-        """springs.apply_springs over lanes (at one lane only the springs tree_pass left):
-        tension K (l - l_r) + B dl/dt (Eq. 6) pulling b by -F u and a by +F u, or the joint
-        spring -K (q - q_r) - B qd."""
-        for k in range(m.n_springs):
-            if wp.static(W == 1):
-                if p.spring_in_pass[k] != 0:
-                    continue
-            K = p.stiffness[g, k]
-            B = p.damping[g, k]
-            if p.spring_mode == 0:
-                body_a = m.spring_body_a[k]
-                body_b = m.spring_body_b[k]
-                a = world_point(g, body_a, m.spring_point_a[k], s)
-                b = world_point(g, body_b, m.spring_point_b[k], s)
-                va = lane3()
-                if body_a >= 0:
-                    va = L.point_velocity(L.load3(s.vel_w, g, body_a),
-                                          L.load3(s.vel_v, g, body_a), a)
-                vb = L.point_velocity(L.load3(s.vel_w, g, body_b), L.load3(s.vel_v, g, body_b), b)
-                force_on_b = spring_force(p, g, k, a, b, va, vb, rest)
-                L.store3(s.f_n, g, body_b, L.load3(s.f_n, g, body_b) + L.cross3(b, force_on_b))
-                L.store3(s.f_f, g, body_b, L.load3(s.f_f, g, body_b) + force_on_b)
-                if body_a >= 0:
-                    L.store3(s.f_n, g, body_a, L.load3(s.f_n, g, body_a) - L.cross3(a, force_on_b))
-                    L.store3(s.f_f, g, body_a, L.load3(s.f_f, g, body_a) - force_on_b)
-            else:
-                j = m.spring_dof[k]
-                s.tau[g, j] = s.tau[g, j] - L.mul(K, q[g, j] - rest[g, k]) - L.mul(B, qd[g, j])
+    def moment_arm(unit: lane3, point: lane3, s_top: lane3, s_bottom: lane3):
+        """r = dl/dq_j for a spring along ``unit`` pulling at ``point`` on a body that joint j
+        moves with motion subspace (s_top, s_bottom), all in one frame: the point moves at
+        (s_bottom + s_top x point) qd_j, so dl/dt = u . (s_bottom + s_top x point) qd_j."""
+        return L.dot3(unit, s_bottom + L.cross3(s_top, point))
+
+    @wp.func
+    def implicit_damping(p: LaneParams, g: int, k: int, arm: lane):
+        """h B_k r^2: spring k's term of h D at its joint, for moment arm r (1 for a joint
+        spring, whose torque is -B qd)."""
+        return p.dt * L.mul(p.damping[g, k], L.mul(arm, arm))
 
     @wp.func
     def body_momentum(m: ModelArrays, g: int, b: int, s: LaneScratch):
@@ -404,32 +327,6 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
         force_n = force_n - L.load3(s.f_n, g, b)
         force_f = force_f - L.load3(s.f_f, g, b)
         return inertia, force_n, force_f
-
-    @wp.func
-    def hand_to_parent(m: ModelArrays, g: int, b: int, inertia: lane_inertia, force_n: lane3,
-                       force_f: lane3, s: LaneScratch):
-        """Pass 2 at body b from the complete I^A_b, p^A_b: stores U_b = I^A_b S_b,
-        1/D_b = 1 / (S_b . U_b + a_b) with the armature a_b (a diagonal term of the mass
-        matrix, which the ABA adds to D_b) and u_b = tau_b - S_b . p^A_b, and returns b's share
-        of its parent's sums, I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D
-        (meaningless for a root, whose caller ignores it)."""
-        S_top = L.load3(s.s_top, g, b)
-        S_bottom = L.load3(s.s_bottom, g, b)
-        U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
-        D = L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom) + lane(m.joint_armature[b])
-        d_inv = wp.cw_div(lane(real(1.0)), D)
-        u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
-        L.store3(s.u_top, g, b, U_top)
-        L.store3(s.u_bottom, g, b, U_bottom)
-        s.d_inv[g, b] = d_inv
-        s.u[g, b] = u
-        inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
-        pass_n, pass_f = L.inertia_apply(inertia_a, L.load3(s.bias_w, g, b),
-                                         L.load3(s.bias_v, g, b))
-        u_d = L.mul(u, d_inv)
-        pass_n = force_n + pass_n + L.scale3(U_top, u_d)
-        pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
-        return inertia_a, pass_n, pass_f
 
     @wp.func
     def add_to_parent(m: ModelArrays, g: int, b: int, inertia_a: lane_inertia, pass_n: lane3,
@@ -458,108 +355,281 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
         s.qdd[g, b] = qdd
         return a_w + L.scale3(L.load3(s.s_top, g, b), qdd), a_v + L.scale3(L.load3(s.s_bottom, g, b), qdd)
 
-    @wp.func
-    def articulated_body(m: ModelArrays, g: int, s: LaneScratch):
-        """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
-        for r in range(m.n_dof):
-            b = m.n_dof - 1 - r
-            inertia, force_n, force_f = own_articulated(m, g, b, s)
-            if m.has_children[b] != 0:
-                inertia = inertia + L.load_inertia(s.art_inertia, g, b)
-                force_n = force_n + L.load3(s.art_n, g, b)
-                force_f = force_f + L.load3(s.art_f, g, b)
-            inertia_a, pass_n, pass_f = hand_to_parent(m, g, b, inertia, force_n, force_f, s)
-            if m.parent[b] >= 0:
-                add_to_parent(m, g, b, inertia_a, pass_n, pass_f, s)
-        for b in range(m.n_dof):
-            parent = m.parent[b]
-            a_w = lane3()
-            a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
-            if parent >= 0:
-                a_w = L.load3(s.acc_w, g, parent)
-                a_v = L.load3(s.acc_v, g, parent)
-            a_w, a_v = body_acceleration(g, b, a_w, a_v, s)
-            L.store3(s.acc_w, g, b, a_w)
-            L.store3(s.acc_v, g, b, a_v)
+    def make_dynamics(eulerdamp: bool) -> SimpleNamespace:
+        """The passes that differ with the integrator: with ``eulerdamp`` the spring code also
+        sums h B r^2 per joint into s.damping_h and pass 2 adds it to D_i (linearly implicit
+        damping, module docstring of simd_step.py); without, not a line of either is
+        generated (``wp.static``). The armature is in D_i in both. Each call makes its own
+        Warp functions, so the two never share generated code."""
+        @wp.func
+        def body_velocities(m: ModelArrays, g: int, qd: wp.array2d(dtype=lane), s: LaneScratch):
+            """dynamics.body_velocities over lanes; also clears the body forces (and, eulerdamp,
+            the damping sums)."""
+            for b in range(m.n_dof):
+                parent_w, parent_v = parent_velocity(m, g, b, s)
+                _w, _v = body_velocity(g, b, parent_w, parent_v, L.load3(s.s_top, g, b),
+                                       L.load3(s.s_bottom, g, b), qd, s)
+                L.store3(s.f_n, g, b, lane3())
+                L.store3(s.f_f, g, b, lane3())
+                s.tau[g, b] = lane()
+                if wp.static(eulerdamp):
+                    s.damping_h[g, b] = lane()
 
-    @wp.func
-    def articulated_body_chained(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
-        """articulated_body at one lane per thread (CUDA): where body b + 1 is b's only child
-        (p.chain_child[b], a link of a chain), pass 2 hands b + 1's share of I^A_b and p^A_b to
-        b, and pass 3 b's acceleration to b + 1, in registers instead of through s. Pass 2 runs
-        one chain at a time (bodies first..last, each the only child of the one before): the
-        tip takes its children's sums from s, the base adds its share to its parent's in s,
-        and inside the chain the hand-over needs no branch per body (in one loop over the
-        bodies, the branch on the 27 carried numbers kept about 80 more registers live;
-        simd_link.py does the same). The same arithmetic in the same order
-        (tests/test_simd.py holds one lane to eight)."""
-        last = m.n_dof - 1
-        while last >= 0:
-            first = last
-            while first > 0 and p.chain_child[first - 1] != 0:
-                first = first - 1
-            carry_inertia = lane_inertia()
-            carry_n = lane3()
-            carry_f = lane3()
-            if m.has_children[last] != 0:
-                carry_inertia = L.load_inertia(s.art_inertia, g, last)
-                carry_n = L.load3(s.art_n, g, last)
-                carry_f = L.load3(s.art_f, g, last)
-            for i in range(last - first + 1):
-                b = last - i
-                inertia, force_n, force_f = own_articulated(m, g, b, s)
-                carry_inertia, carry_n, carry_f = hand_to_parent(
-                    m, g, b, inertia + carry_inertia, force_n + carry_n, force_f + carry_f, s)
-            if m.parent[first] >= 0:
-                add_to_parent(m, g, first, carry_inertia, carry_n, carry_f, s)
-            last = first - 1
-        prev_a_w = lane3()
-        prev_a_v = lane3()
-        for b in range(m.n_dof):
-            parent = m.parent[b]
-            a_w = lane3()
-            a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
-            if parent >= 0:
-                if p.chain_child[parent] != 0:
-                    a_w = prev_a_w
-                    a_v = prev_a_v
+        @wp.func
+        def tree_pass(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                      qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
+            """forward_kinematics, body_velocities and the muscle springs that join a body to its
+            parent (p.body_spring) in one root-to-leaves pass, with the same arithmetic in the same
+            order: a body's rotation, origin, motion subspace and velocity stay in registers for
+            its velocity and its spring, and its force sums start there, so that the spring reloads
+            nothing but its parent's forces (on a GPU the lane kernel is DRAM-bound:
+            docs/performance.md). A body whose parent is the body just done (b - 1: the links of a
+            chain) takes the parent's pose, velocity and forces from registers, not from s. The
+            other springs follow in apply_springs."""
+            prev_rot = lane33()
+            prev_pos = lane3()
+            prev_w = lane3()
+            prev_v = lane3()
+            prev_f_n = lane3()
+            prev_f_f = lane3()
+            for b in range(m.n_dof):
+                parent = m.parent[b]
+                parent_rot = prev_rot
+                parent_pos = prev_pos
+                parent_w = prev_w
+                parent_v = prev_v
+                parent_f_n = prev_f_n
+                parent_f_f = prev_f_f
+                if parent < 0:
+                    parent_w = lane3()
+                    parent_v = lane3()
+                elif parent != b - 1:
+                    parent_rot = L.load33(s.rot, g, parent)
+                    parent_pos = L.load3(s.pos, g, parent)
+                    parent_w = L.load3(s.vel_w, g, parent)
+                    parent_v = L.load3(s.vel_v, g, parent)
+                    parent_f_n = L.load3(s.f_n, g, parent)
+                    parent_f_f = L.load3(s.f_f, g, parent)
+                rot, pos, s_top, s_bottom = body_frame(m, p, g, b, parent_rot, parent_pos, q, s)
+                w, v = body_velocity(g, b, parent_w, parent_v, s_top, s_bottom, qd, s)
+                f_n = lane3()
+                f_f = lane3()
+                if wp.static(eulerdamp):
+                    damping_h = lane()
+                k = p.body_spring[b]
+                if k >= 0:
+                    a = L.broadcast3(m.spring_point_a[k])
+                    va = lane3()
+                    if parent >= 0:
+                        a = parent_pos + L.rotate_const(parent_rot, m.spring_point_a[k])
+                        va = L.point_velocity(parent_w, parent_v, a)
+                    point_b = pos + L.rotate_const(rot, m.spring_point_b[k])
+                    force_on_b = spring_force(p, g, k, a, point_b, va,
+                                              L.point_velocity(w, v, point_b), rest)
+                    if wp.static(eulerdamp):
+                        damping_h = implicit_damping(p, g, k, moment_arm(
+                            unit_vector(a, point_b), point_b, s_top, s_bottom))
+                    f_n = f_n + L.cross3(point_b, force_on_b)
+                    f_f = f_f + force_on_b
+                    if parent >= 0:
+                        L.store3(s.f_n, g, parent, parent_f_n - L.cross3(a, force_on_b))
+                        L.store3(s.f_f, g, parent, parent_f_f - force_on_b)
+                L.store3(s.f_n, g, b, f_n)
+                L.store3(s.f_f, g, b, f_f)
+                s.tau[g, b] = lane()
+                if wp.static(eulerdamp):
+                    s.damping_h[g, b] = damping_h
+                prev_rot = rot
+                prev_pos = pos
+                prev_w = w
+                prev_v = v
+                prev_f_n = f_n
+                prev_f_f = f_f
+
+        @wp.func
+        def apply_springs(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                          qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
+            """springs.apply_springs over lanes (at one lane only the springs tree_pass left):
+            tension K (l - l_r) + B dl/dt (Eq. 6) pulling b by -F u and a by +F u, or the joint
+            spring -K (q - q_r) - B qd. With eulerdamp each adds h B r^2 to its joint's sum; a
+            muscle spring that does not join body b to b's parent (none of a ModelBuilder's: it
+            allows one joint per spring) moves with several joints, and its damping stays
+            explicit (only the diagonal D is implicit)."""
+            for k in range(m.n_springs):
+                if wp.static(W == 1):
+                    if p.spring_in_pass[k] != 0:
+                        continue
+                K = p.stiffness[g, k]
+                B = p.damping[g, k]
+                if p.spring_mode == 0:
+                    body_a = m.spring_body_a[k]
+                    body_b = m.spring_body_b[k]
+                    a = world_point(g, body_a, m.spring_point_a[k], s)
+                    b = world_point(g, body_b, m.spring_point_b[k], s)
+                    va = lane3()
+                    if body_a >= 0:
+                        va = L.point_velocity(L.load3(s.vel_w, g, body_a),
+                                              L.load3(s.vel_v, g, body_a), a)
+                    vb = L.point_velocity(L.load3(s.vel_w, g, body_b),
+                                          L.load3(s.vel_v, g, body_b), b)
+                    force_on_b = spring_force(p, g, k, a, b, va, vb, rest)
+                    if wp.static(eulerdamp):
+                        if body_a == m.parent[body_b]:
+                            arm = moment_arm(unit_vector(a, b), b, L.load3(s.s_top, g, body_b),
+                                             L.load3(s.s_bottom, g, body_b))
+                            s.damping_h[g, body_b] = s.damping_h[g, body_b] + implicit_damping(
+                                p, g, k, arm)
+                    L.store3(s.f_n, g, body_b, L.load3(s.f_n, g, body_b) + L.cross3(b, force_on_b))
+                    L.store3(s.f_f, g, body_b, L.load3(s.f_f, g, body_b) + force_on_b)
+                    if body_a >= 0:
+                        L.store3(s.f_n, g, body_a,
+                                 L.load3(s.f_n, g, body_a) - L.cross3(a, force_on_b))
+                        L.store3(s.f_f, g, body_a, L.load3(s.f_f, g, body_a) - force_on_b)
                 else:
+                    j = m.spring_dof[k]
+                    s.tau[g, j] = s.tau[g, j] - L.mul(K, q[g, j] - rest[g, k]) - L.mul(B, qd[g, j])
+                    if wp.static(eulerdamp):
+                        s.damping_h[g, j] = s.damping_h[g, j] + implicit_damping(
+                            p, g, k, lane(real(1.0)))
+
+        @wp.func
+        def hand_to_parent(m: ModelArrays, g: int, b: int, inertia: lane_inertia, force_n: lane3,
+                           force_f: lane3, s: LaneScratch):
+            """Pass 2 at body b from the complete I^A_b, p^A_b: stores U_b = I^A_b S_b,
+            1/D_b = 1 / (S_b . U_b + a_b (+ h D_b)) with the armature a_b (and, eulerdamp, the
+            implicit damping h D_b: both diagonal terms of the mass matrix, which the ABA adds
+            to D_b) and u_b = tau_b - S_b . p^A_b, and returns b's share of its parent's sums,
+            I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D (meaningless for a root, whose
+            caller ignores it)."""
+            S_top = L.load3(s.s_top, g, b)
+            S_bottom = L.load3(s.s_bottom, g, b)
+            U_top, U_bottom = L.inertia_apply(inertia, S_top, S_bottom)
+            D = L.dot3(S_top, U_top) + L.dot3(S_bottom, U_bottom) + lane(m.joint_armature[b])
+            if wp.static(eulerdamp):
+                D = D + s.damping_h[g, b]
+            d_inv = wp.cw_div(lane(real(1.0)), D)
+            u = s.tau[g, b] - L.dot3(S_top, force_n) - L.dot3(S_bottom, force_f)
+            L.store3(s.u_top, g, b, U_top)
+            L.store3(s.u_bottom, g, b, U_bottom)
+            s.d_inv[g, b] = d_inv
+            s.u[g, b] = u
+            inertia_a = L.inertia_minus_outer(inertia, U_top, U_bottom, d_inv)
+            pass_n, pass_f = L.inertia_apply(inertia_a, L.load3(s.bias_w, g, b),
+                                             L.load3(s.bias_v, g, b))
+            u_d = L.mul(u, d_inv)
+            pass_n = force_n + pass_n + L.scale3(U_top, u_d)
+            pass_f = force_f + pass_f + L.scale3(U_bottom, u_d)
+            return inertia_a, pass_n, pass_f
+
+        @wp.func
+        def articulated_body(m: ModelArrays, g: int, s: LaneScratch):
+            """dynamics.articulated_body over lanes (passes 2 and 3 of the ABA); writes s.qdd."""
+            for r in range(m.n_dof):
+                b = m.n_dof - 1 - r
+                inertia, force_n, force_f = own_articulated(m, g, b, s)
+                if m.has_children[b] != 0:
+                    inertia = inertia + L.load_inertia(s.art_inertia, g, b)
+                    force_n = force_n + L.load3(s.art_n, g, b)
+                    force_f = force_f + L.load3(s.art_f, g, b)
+                inertia_a, pass_n, pass_f = hand_to_parent(m, g, b, inertia, force_n, force_f, s)
+                if m.parent[b] >= 0:
+                    add_to_parent(m, g, b, inertia_a, pass_n, pass_f, s)
+            for b in range(m.n_dof):
+                parent = m.parent[b]
+                a_w = lane3()
+                a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
+                if parent >= 0:
                     a_w = L.load3(s.acc_w, g, parent)
                     a_v = L.load3(s.acc_v, g, parent)
-            a_w, a_v = body_acceleration(g, b, a_w, a_v, s)
-            if p.chain_child[b] == 0:  # else only b + 1 reads it, from prev_a
+                a_w, a_v = body_acceleration(g, b, a_w, a_v, s)
                 L.store3(s.acc_w, g, b, a_w)
                 L.store3(s.acc_v, g, b, a_v)
-            prev_a_w = a_w
-            prev_a_v = a_v
 
-    @wp.func
-    def forward_dynamics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
-                         qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane),
-                         c: LaneContact, update_contacts: int, s: LaneScratch):
-        """dynamics.forward_dynamics over lanes; ``update_contacts`` moves the anchors."""
-        if wp.static(W == 1):
-            # one lane per thread (CUDA): the fused pass, about 20 % fewer bytes per step
-            tree_pass(m, p, g, q, qd, rest, s)
-        else:
-            # 8 lanes (CPU): separate passes; fused, the live lane values spill the vector
-            # registers and the step is about 20 % slower (docs/performance.md)
-            forward_kinematics(m, p, g, q, s)
-            body_velocities(m, g, qd, s)
-        apply_springs(m, p, g, q, qd, rest, s)
-        contacts.apply_contacts(m, g, c, update_contacts, s)
-        if wp.static(W == 1):
-            articulated_body_chained(m, p, g, s)
-        else:
-            articulated_body(m, g, s)
+        @wp.func
+        def articulated_body_chained(m: ModelArrays, p: LaneParams, g: int, s: LaneScratch):
+            """articulated_body at one lane per thread (CUDA): where body b + 1 is b's only child
+            (p.chain_child[b], a link of a chain), pass 2 hands b + 1's share of I^A_b and p^A_b to
+            b, and pass 3 b's acceleration to b + 1, in registers instead of through s. Pass 2 runs
+            one chain at a time (bodies first..last, each the only child of the one before): the
+            tip takes its children's sums from s, the base adds its share to its parent's in s,
+            and inside the chain the hand-over needs no branch per body (in one loop over the
+            bodies, the branch on the 27 carried numbers kept about 80 more registers live;
+            simd_link.py does the same). The same arithmetic in the same order
+            (tests/test_simd.py holds one lane to eight)."""
+            last = m.n_dof - 1
+            while last >= 0:
+                first = last
+                while first > 0 and p.chain_child[first - 1] != 0:
+                    first = first - 1
+                carry_inertia = lane_inertia()
+                carry_n = lane3()
+                carry_f = lane3()
+                if m.has_children[last] != 0:
+                    carry_inertia = L.load_inertia(s.art_inertia, g, last)
+                    carry_n = L.load3(s.art_n, g, last)
+                    carry_f = L.load3(s.art_f, g, last)
+                for i in range(last - first + 1):
+                    b = last - i
+                    inertia, force_n, force_f = own_articulated(m, g, b, s)
+                    carry_inertia, carry_n, carry_f = hand_to_parent(
+                        m, g, b, inertia + carry_inertia, force_n + carry_n, force_f + carry_f, s)
+                if m.parent[first] >= 0:
+                    add_to_parent(m, g, first, carry_inertia, carry_n, carry_f, s)
+                last = first - 1
+            prev_a_w = lane3()
+            prev_a_v = lane3()
+            for b in range(m.n_dof):
+                parent = m.parent[b]
+                a_w = lane3()
+                a_v = L.broadcast3(-m.gravity)  # gravity as a base acceleration
+                if parent >= 0:
+                    if p.chain_child[parent] != 0:
+                        a_w = prev_a_w
+                        a_v = prev_a_v
+                    else:
+                        a_w = L.load3(s.acc_w, g, parent)
+                        a_v = L.load3(s.acc_v, g, parent)
+                a_w, a_v = body_acceleration(g, b, a_w, a_v, s)
+                if p.chain_child[b] == 0:  # else only b + 1 reads it, from prev_a
+                    L.store3(s.acc_w, g, b, a_w)
+                    L.store3(s.acc_v, g, b, a_v)
+                prev_a_w = a_w
+                prev_a_v = a_v
 
-    link = make_simd_link(L, ModelArrays, LaneParams, LaneScratch, LaneContact, spring_force,
-                          add_to_parent, apply_springs)
+        @wp.func
+        def forward_dynamics(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
+                             qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane),
+                             c: LaneContact, update_contacts: int, s: LaneScratch):
+            """dynamics.forward_dynamics over lanes; ``update_contacts`` moves the anchors."""
+            if wp.static(W == 1):
+                # one lane per thread (CUDA): the fused pass, about 20 % fewer bytes per step
+                tree_pass(m, p, g, q, qd, rest, s)
+            else:
+                # 8 lanes (CPU): separate passes; fused, the live lane values spill the vector
+                # registers and the step is about 20 % slower (docs/performance.md)
+                forward_kinematics(m, p, g, q, s)
+                body_velocities(m, g, qd, s)
+            apply_springs(m, p, g, q, qd, rest, s)
+            contacts.apply_contacts(m, g, c, update_contacts, s)
+            if wp.static(W == 1):
+                articulated_body_chained(m, p, g, s)
+            else:
+                articulated_body(m, g, s)
 
+        link = make_simd_link(L, ModelArrays, LaneParams, LaneScratch, LaneContact,
+                              spring_force, add_to_parent, apply_springs, eulerdamp=eulerdamp,
+                              unit_vector=unit_vector, moment_arm=moment_arm,
+                              implicit_damping=implicit_damping)
+        return SimpleNamespace(forward_dynamics=forward_dynamics, link=link,
+                               body_velocities=body_velocities)
+
+    dynamics = lru_cache(maxsize=None)(make_dynamics)  # one set of functions per flag
+    explicit = dynamics(False)
     return SimpleNamespace(LaneScratch=LaneScratch, LaneParams=LaneParams, LaneState=LaneState,
                            LaneRecorder=LaneRecorder, LaneContact=LaneContact,
-                           forward_dynamics=forward_dynamics, forward_kinematics=forward_kinematics,
-                           link=link,
-                           body_velocities=body_velocities, world_point=world_point,
+                           forward_dynamics=explicit.forward_dynamics,
+                           forward_kinematics=forward_kinematics, link=explicit.link,
+                           dynamics=dynamics,
+                           body_velocities=explicit.body_velocities, world_point=world_point,
                            body_momentum=body_momentum, gait=gait, objects=lane_objects,
                            module=module)

@@ -19,7 +19,8 @@ Per body b with parent p (a root's parent is the world), in b's frame:
   and each muscle spring joining b to p (Eq. 6) in p's frame, its force on b taken to b's frame
   (f_b = R^T F, n_b = point_b x f_b) and on p kept in p's (-F, -point_a x F);
 * pass 2 (leaves to root): c_b = v_b x S_b qd_b, p_b = v_b x* I_b v_b - f_b with the constant
-  I_b, I^A_b = I_b + sum of the children's shares, U_b = I^A_b S_b, D_b = S_b . U_b + armature,
+  I_b, I^A_b = I_b + sum of the children's shares, U_b = I^A_b S_b, D_b = S_b . U_b + armature
+  (+ h sum B r^2 under "eulerdamp", simd.py),
   u_b = tau_b - S_b . p^A_b, and b's share of p's sums X_b^T I^a X_b and X_b^T p^a with
   I^a = I^A - U U^T / D and p^a = p^A + I^a c + U u / D;
 * pass 3 (root to leaves): a_b = X_b a_p + c_b (a_world = -g), qdd_b = (u_b - U_b . a_b) / D_b,
@@ -40,9 +41,12 @@ import warp as wp
 
 
 def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, LaneContact,
-                   spring_force, add_to_parent, apply_springs) -> SimpleNamespace:
+                   spring_force, add_to_parent, apply_springs, *, eulerdamp: bool = False,
+                   unit_vector=None, moment_arm=None, implicit_damping=None) -> SimpleNamespace:
     """The link-frame forward dynamics over lanes (any width; warp_ep/simd.py runs it at one
-    lane per thread), built on simd.py's structs and its spring and accumulation helpers."""
+    lane per thread), built on simd.py's structs and its spring and accumulation helpers;
+    ``eulerdamp``: with simd.py's implicit damping (its helpers unit_vector, moment_arm and
+    implicit_damping; apply_springs must be its eulerdamp version too)."""
     real = L.real
     lane, lane3, lane33, lane_inertia = L.lane, L.lane3, L.lane33, L.lane_inertia
 
@@ -168,7 +172,9 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
     def tree_pass(m: ModelArrays, p: LaneParams, g: int, q: wp.array2d(dtype=lane),
                   qd: wp.array2d(dtype=lane), rest: wp.array2d(dtype=lane), s: LaneScratch):
         """Velocities v_b and the forces of the springs that join each body to its parent (in
-        body frames, stored in s), root to leaves; tau cleared for the joint springs."""
+        body frames, stored in s), root to leaves; tau cleared for the joint springs; with
+        eulerdamp, each body's h B r^2 (simd.py) set, r taken in b's frame: the spring's
+        direction R^T u there and the motion subspace S_b, at b's point."""
         prev_w = lane3()
         prev_v = lane3()
         prev_f_n = lane3()
@@ -196,6 +202,8 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
             L.store3(s.vel_v, g, b, v)
             f_n = lane3()
             f_f = lane3()
+            if wp.static(eulerdamp):
+                damping_h = lane()
             k = p.body_spring[b]
             if k >= 0:
                 # in the parent's frame (the world's for a root): the parent's point a is fixed
@@ -210,6 +218,9 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
                 force_on_b = spring_force(p, g, k, a, point_b, va, vb, rest)
                 f_f = L.rotate_t(rot, force_on_b)
                 f_n = L.cross3(local_b, f_f)
+                if wp.static(eulerdamp):
+                    damping_h = implicit_damping(p, g, k, moment_arm(
+                        L.rotate_t(rot, unit_vector(a, point_b)), local_b, s_top, s_bottom))
                 if parent >= 0:
                     L.store3(s.f_n, g, parent, parent_f_n - L.cross3(a, force_on_b))
                     L.store3(s.f_f, g, parent, parent_f_f - force_on_b)
@@ -217,6 +228,8 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
             L.store3(s.f_f, g, b, f_f)
             if p.spring_mode != 0:
                 s.tau[g, b] = lane()
+            if wp.static(eulerdamp):
+                s.damping_h[g, b] = damping_h
             prev_w = w
             prev_v = v
             prev_f_n = f_n
@@ -248,8 +261,10 @@ def make_simd_link(L: SimpleNamespace, ModelArrays, LaneParams, LaneScratch, Lan
         inertia = inertia + children_inertia
         s_top, s_bottom = motion_subspace(m, b)
         U_top, U_bottom = L.inertia_apply(inertia, s_top, s_bottom)
-        # + the armature: a diagonal term of the mass matrix (simd.py)
+        # + the armature (and, eulerdamp, h D_b): diagonal terms of the mass matrix (simd.py)
         D = L.dot3(s_top, U_top) + L.dot3(s_bottom, U_bottom) + lane(m.joint_armature[b])
+        if wp.static(eulerdamp):
+            D = D + s.damping_h[g, b]
         d_inv = wp.cw_div(lane(real(1.0)), D)
         u = -L.dot3(s_top, force_n) - L.dot3(s_bottom, force_f)
         if p.spring_mode != 0:

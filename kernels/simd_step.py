@@ -2,13 +2,24 @@
 
 Per step and lane: set the springs' rest lengths from the EP schedule (the Eq. 8 ramp), the
 walking balance rule (simd_gait.py) and the push-off in force; qdd by the ABA (simd.py, or
-simd_link.py at one lane); integrate, by semi-implicit Euler ``qd += dt qdd, q += dt qd`` or by
-classical RK4 (stages 1, 2, 2, 1); advance the free cylinder if there is one (free_body.py, with
-the hand's forces of the step's first evaluation and the table's); move the floating origin;
+simd_link.py at one lane); integrate, by semi-implicit Euler ``qd += dt qdd, q += dt qd``, by
+classical RK4 (stages 1, 2, 2, 1) or by "eulerdamp" (below); advance the free cylinder if there
+is one (free_body.py, with the hand's forces of the step's first evaluation and the table's);
+move the floating origin;
 test for divergence (non-finite state or |qd| > max_speed) and falls; fire a push-off at its
 touchdown; switch to the next EP once ``||q - q_EP|| < tol`` (paper §III-A; or once its hold
 time has passed and, for a gait phase ended by contact, its foot is down; after the last EP to
 cycle_start); and record a frame every ``every`` steps.
+
+"eulerdamp" is semi-implicit Euler with linearly implicit damping, as MuJoCo's Euler
+integrator with its eulerdamp flag: qdd solves ``(M + h D) qdd = f`` with the same forces f as
+"euler" (damping included, explicitly) and the diagonal ``D`` of the damping's velocity
+Jacobian: ``B r^2`` at joint j for every muscle spring joining body j to its parent
+(r = dl/dq_j), ``B`` for a joint spring (simd.py, "implicit damping"). That is one implicit
+Euler step of ``M qdd = f - D (qd_new - qd)`` to first order: the damping's decay rate
+B r^2 / I (I the joint's effective inertia), which explicit Euler keeps stable only while
+h B r^2 / I < 2, no longer bounds h.
+Contact damping and springs that do not join a body to its parent stay explicit.
 
 Rest-length ramp (Eq. 8): during the ``r``-th step (r = 0, 1, ...) after EP ``e`` was set,
 ``l_r = l_from + (l_EP,e - l_from) * min((r + 1) / T_e, 1)``, where ``l_from`` is the rest length
@@ -60,7 +71,7 @@ def cuda_register_cap(world_frame: bool = False) -> int:
     return CUDA_MAX_REGISTERS_WORLD if world_frame else CUDA_MAX_REGISTERS
 
 
-INTEGRATORS = ("euler", "rk4")
+INTEGRATORS = ("euler", "rk4", "eulerdamp")
 
 
 def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespace,
@@ -68,8 +79,9 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     """The lane time step's kernels over the world-frame ABA (simd.py; module ``simd.module``,
     at one lane ``simd.module + "_world"``) or, ``link_frame``, over the link-frame ABA
     (simd_link.py; one lane only, module ``simd.module``), integrating by semi-implicit Euler
-    or, ``integrator="rk4"``, by classical RK4 (module name + ``"_rk4"``: the Euler kernels'
-    code stays exactly as measured)."""
+    or, ``integrator="rk4"``, by classical RK4, or, ``"eulerdamp"``, by semi-implicit Euler
+    with linearly implicit damping (module name + ``"_rk4"`` or ``"_eulerdamp"``: the Euler
+    kernels' code stays exactly as measured)."""
     W = L.width
     if link_frame and W != 1:
         raise ValueError("the link-frame time step is built at one lane per thread only")
@@ -77,8 +89,10 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
         raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
     rk4 = integrator == "rk4"
     module = simd.module + ("_world" if W == 1 and not link_frame else "") + \
-        ("_rk4" if rk4 else "")
-    dynamics = simd.link.forward_dynamics if link_frame else simd.forward_dynamics
+        ("" if integrator == "euler" else "_" + integrator)
+    # eulerdamp: the passes that also form h D (simd.make_dynamics); the same Euler update
+    passes = simd.dynamics(integrator == "eulerdamp")
+    dynamics = passes.link.forward_dynamics if link_frame else passes.forward_dynamics
     objects = simd.objects  # the free cylinder and boxes (simd_objects.py), or None
     if link_frame and objects is not None:
         raise ValueError("the cylinder and boxes need the world-frame time step")

@@ -119,6 +119,27 @@ def ground_forces(model, q, qd, ground):
     return tau
 
 
+def damping_diagonal(model, q, B, spring_mode="muscle"):
+    """The diagonal D that "eulerdamp" makes implicit: for a muscle spring joining body j to
+    its parent, B (dl/dq_j)^2 with dl/dq = u . (Jb - Ja) from the point Jacobians; for a joint
+    spring on joint j, B."""
+    D = np.zeros(model.n_dof)
+    if spring_mode == "joint":
+        np.add.at(D, np.asarray(model.spring_dof), B)
+        return D
+    rot, pos = body_transforms(model, q)
+    for s in range(model.n_springs):
+        ba, bb = int(model.spring_body_a[s]), int(model.spring_body_b[s])
+        if ba != int(model.parent[bb]):
+            continue
+        a = point_world(rot, pos, ba, model.spring_point_a[s])
+        b = point_world(rot, pos, bb, model.spring_point_b[s])
+        Ja = point_jacobian(model, rot, pos, ba, a) if ba >= 0 else np.zeros((3, model.n_dof))
+        arm = (b - a) / np.linalg.norm(b - a) @ (point_jacobian(model, rot, pos, bb, b) - Ja)
+        D[bb] += B[s] * arm[bb] ** 2
+    return D
+
+
 def forward_dynamics(model, q, qd, rest, K, B, ground=None):
     """qdd from (M + diag(armature)) qdd = tau - C qd."""
     tau = generalized_forces(model, q, qd, rest, K, B)

@@ -13,7 +13,7 @@ from warp_ep.models import ModelBuilder, get_model
 from warp_ep.models.mjcf import to_mjcf
 from warp_ep.simd import forward_dynamics_simd
 
-from reference import coriolis, generalized_forces, mass_matrix
+from reference import coriolis, damping_diagonal, generalized_forces, mass_matrix
 from reference import random_tree_model
 from test_simd import _arm_with_an_antagonist, random_states
 
@@ -60,18 +60,23 @@ MODELS = [with_armature(ARM), with_armature(HUMANOID), with_armature(random_tree
           with_armature(_arm_with_an_antagonist())]
 
 
+H = 0.01  # s: a step long enough that h D is not small against M
+
+
 @lru_cache(maxsize=None)
 def reference_cases(index):
-    """(model, states, qdd) for MODELS[index] by the NumPy solve of
-    (M + diag(armature)) qdd = tau - C qd (tests/reference.py)."""
+    """(model, states, qdd of "euler", qdd of "eulerdamp" at H) for MODELS[index] by the
+    NumPy solve of (M + diag(armature) + h diag(D)) qdd = tau - C qd (tests/reference.py;
+    each state's M and C formed once for both)."""
     model = MODELS[index]
     states = random_states(model, 5, seed=7)
-    explicit = []
+    explicit, implicit = [], []
     for q, qd, rest, K, B in zip(*states):
         f = generalized_forces(model, q, qd, rest, K, B) - coriolis(model, q, qd)
         M = mass_matrix(model, q) + np.diag(model.joint_armature)
         explicit.append(np.linalg.solve(M, f))
-    return model, states, np.array(explicit)
+        implicit.append(np.linalg.solve(M + H * np.diag(damping_diagonal(model, q, B)), f))
+    return model, states, np.array(explicit), np.array(implicit)
 
 
 @pytest.mark.parametrize("route", list(ROUTES))
@@ -79,7 +84,7 @@ def reference_cases(index):
 def test_accelerations_solve_the_mass_matrix_with_armature(index, route):
     """float64, every route: (M + diag(armature)) qdd = f (tests/reference.py) to 1e-8 of the
     largest qdd; without the armature far off."""
-    model, (q, qd, rest, K, B), explicit = reference_cases(index)
+    model, (q, qd, rest, K, B), explicit, _implicit = reference_cases(index)
     if route == "lane1-link" and model.name == "arm3_biarticular":
         pytest.skip("two springs on one body: not a link-frame model (simd.uses_link_frame)")
     scale = np.abs(explicit).max()

@@ -39,6 +39,27 @@ def test_reach_writes_the_documented_run_folder(tmp_path):
     assert again.returncode == 2 and "not empty" in again.stderr
 
 
+def test_reach_with_eulerdamp_holds_large_damping(tmp_path):
+    """K = 1e4, B = 2000 at 1 ms spins the arm's hand at ~720 rad/s under the explicit "euler"
+    (measured); "eulerdamp" settles on the targets, and the run folder says which ran."""
+    out = tmp_path / "run"
+    run_cli("reach", "--targets", "0.45,-0.2;0.5,0.0", "--K", "10000", "--B", "2000",
+            "--duration", "3", "--integrator", "eulerdamp", "--out", str(out), "--no-progress")
+    assert json.loads((out / "run.json").read_text())["options"]["integrator"] == "eulerdamp"
+    traj = np.load(out / "trajectory.npz")
+    assert (traj["status"] == 1).all()  # settled
+    assert np.abs(traj["qd"]).max() < 30.0
+    np.testing.assert_allclose(traj["hand"][:, -1, [0, 2]], [[0.45, -0.2], [0.5, 0.0]], atol=1e-3)
+
+
+def test_the_cli_offers_every_integrator():
+    from warp_ep import batch, bench, cli
+    from warp_ep.kernels import simd_step
+
+    assert cli.INTEGRATOR_CHOICES == list(batch.INTEGRATORS) == list(simd_step.INTEGRATORS)
+    assert set(bench.MUJOCO_INTEGRATORS) == set(batch.INTEGRATORS)
+
+
 @pytest.mark.parametrize("args, needle", [
     (["--K", "-5"], "stiffness"),
     (["--T", "0"], "ramp_steps"),

@@ -34,7 +34,9 @@ RUNNING, SETTLED, DIVERGED, FALLEN = 0, 1, 2, 3  # as in warp_ep.kernels.status
 FRAME_OUTPUTS = ("q", "qd", "hand", "energy", "contact_force", "object_pose",
                  "object_velocity", "object_force", "hand_force", "table_force", "box_force")
 
-INTEGRATORS = ("euler", "rk4")
+#: "euler": semi-implicit Euler (the default); "rk4": classical RK4; "eulerdamp": semi-implicit
+#: Euler with the springs' damping linearly implicit, (M + dt D) qdd = f (kernels/simd_step.py)
+INTEGRATORS = ("euler", "rk4", "eulerdamp")
 SPRING_MODES = {"muscle": 0, "joint": 1}
 REST_MODES = ("hold", "kinematic")
 
@@ -413,14 +415,21 @@ def _simulate_parallel(batch: Batch, scene: Scene, workers: int, **kwargs) -> Tr
 
 def forward_dynamics(model: Model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
                      device: str = "cpu", precision: str = "float64",
-                     ground: Ground | None = None) -> np.ndarray:
+                     ground: Ground | None = None, integrator: str = "euler",
+                     dt: float = 1e-3) -> np.ndarray:
     """Joint accelerations (M, n) of the states (q, qd) (M, n) with spring rest lengths, K and B
     (M, S): paper Eq. 7 solved by the engine's ABA (the lane kernels that simulate runs, at the
     width of ``device`` and ``precision``), without a time step. With ``ground`` the contact
-    spheres touch it (stiction anchors at the world origin, not moved)."""
+    spheres touch it (stiction anchors at the world origin, not moved). ``integrator``
+    "eulerdamp": the accelerations its step of ``dt`` takes, (M + dt D)^-1 f."""
     if spring_mode not in SPRING_MODES:
         raise InputError("spring_mode", spring_mode, f"must be one of {list(SPRING_MODES)}")
+    if integrator not in INTEGRATORS:
+        raise InputError("integrator", integrator, f"must be one of {list(INTEGRATORS)}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError("dt", dt, "must be a positive number of seconds")
     sim.check_precision(precision)
     sim.check_device(device)
     return forward_dynamics_simd(model, q, qd, rest, stiffness, damping, spring_mode=spring_mode,
-                                 ground=ground, device=device, precision=precision)
+                                 ground=ground, device=device, precision=precision,
+                                 integrator=integrator, dt=dt)

@@ -10,7 +10,9 @@ reference; it includes building the model in every worker, about 0.26 s for the 
 With ``vs_mujoco`` the same model, exported to MJCF, runs in ``mujoco.rollout`` (CPU) with
 ``nthread = workers``, or in MuJoCo Warp with CUDA-graph capture on a CUDA device
 (:mod:`warp_ep.mjwarp_ref`), at the same dt, steps, batch and integrator (our semi-implicit Euler
-against MuJoCo's semi-implicit "Euler", RK4 against RK4), in the same process run. MuJoCo's
+against MuJoCo's semi-implicit "Euler", RK4 against RK4, our "eulerdamp" against MuJoCo's
+"implicitfast", which solves the same (M + h B J^T J) qacc = f: MuJoCo's Euler makes tendon
+damping not implicit, tests/test_mujoco_parity.py), in the same process run. MuJoCo's
 rollout records the state of every step; warp_ep records only the final frame here.
 The result names the engine's configuration that ran (``kernel``: ``lanes8`` for 8 instances
 per thread in SIMD lanes, ``lanes1`` for one per thread). Besides the whole call, ``kernel_seconds`` times only the time-stepping
@@ -37,6 +39,9 @@ from .batch import Batch, simulate
 from .models import get_model
 from .scene import Ground, Scene
 from .simd import default_width
+
+#: the engine's integrator -> MuJoCo's with the same update (module docstring)
+MUJOCO_INTEGRATORS = {"euler": "Euler", "rk4": "RK4", "eulerdamp": "implicitfast"}
 
 
 def bench_batch(model, batch: int, seed: int = 0) -> Batch:
@@ -125,7 +130,7 @@ def bench_case(model_name: str = "arm3", batch: int = 1024, steps: int = 1000, *
     if workers > 1 and device == "cpu":
         result["pool_seconds"] = statistics.median(pool_times)
     if vs_mujoco:
-        mj_integrator = {"euler": "Euler", "rk4": "RK4"}[integrator]
+        mj_integrator = MUJOCO_INTEGRATORS[integrator]
         # with contacts, MuJoCo gets the same floor and contact spheres (its own contact model)
         if device.startswith("cuda"):
             from .mjwarp_ref import mjwarp_benchmark

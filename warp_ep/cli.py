@@ -15,6 +15,9 @@ REACH_KEYS = {"model", "targets", "K", "B", "T", "duration", "dt", "integrator",
               "record_every", "precision", "device", "workers", "rest_mode", "spring_mode",
               "switch_tol", "obstacle", "clearance", "skip_unreachable", "seed",
               "random_targets", "obstacle_contact", "obstacle_friction"}
+#: warp_ep.batch.INTEGRATORS, written out so that the CLI starts without importing the engine
+#: (tests/test_cli.py holds the two equal)
+INTEGRATOR_CHOICES = ["euler", "rk4", "eulerdamp"]
 
 
 def _fail(err: Exception) -> None:
@@ -84,7 +87,7 @@ def main(verbose):
 @click.option("--T", "T", type=int, default=None, help="ramp duration of Eq. 8 in time steps")
 @click.option("--duration", type=float, default=None, help="simulated time, s (default 1.5)")
 @click.option("--dt", type=float, default=None, help="time step, s (default 0.001)")
-@click.option("--integrator", type=click.Choice(["euler", "rk4"]), default=None)
+@click.option("--integrator", type=click.Choice(INTEGRATOR_CHOICES), default=None)
 @click.option("--record-every", type=int, default=None, help="record every k-th step (5)")
 @click.option("--precision", type=click.Choice(["float32", "float64"]), default=None)
 @click.option("--device", default=None, help="cpu (default), cuda or cuda:N")
@@ -411,7 +414,7 @@ def export_mjcf(model_name, out, dt, integrator):
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--workers", "workers", multiple=True, type=int, default=[1], show_default=True)
 @click.option("--precision", type=click.Choice(["float32", "float64"]), default="float32")
-@click.option("--integrator", type=click.Choice(["euler", "rk4"]), default="euler")
+@click.option("--integrator", type=click.Choice(INTEGRATOR_CHOICES), default="euler")
 @click.option("--repeats", type=int, default=3, show_default=True)
 @click.option("--kernel", type=click.Choice(["auto", "simd"]), default="auto",
               show_default=True,

@@ -159,7 +159,8 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
             object_frames[name] = sim.instance_zeros(shape, real, device, fill=float("nan"))
             setattr(r, name, object_frames[name])
 
-    s = _lane_scratch(K, groups, n, device, stages=integrator == "rk4")
+    s = _lane_scratch(K, groups, n, device, stages=integrator == "rk4",
+                      damping=integrator == "eulerdamp")
 
     # at one lane per thread the link-frame ABA (kernels/simd_link.py) where nothing needs the
     # world pose during the step; the world-frame one otherwise (the same at 8 lanes)
@@ -334,12 +335,14 @@ def lane_gait(K, rule, N: int, device: str = "cpu"):
 def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode="muscle",
                           ground=None, width: int | None = None, device: str = "cpu",
                           precision: str = "float32", link_frame: bool | None = None,
-                          chain_handover: bool = True) -> np.ndarray:
+                          chain_handover: bool = True, integrator: str = "euler",
+                          dt: float = 1e-3) -> np.ndarray:
     """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
     (with ``ground``, anchors at the world origin, not moved). At one lane, ``link_frame``
     picks the link-frame or the world-frame kernel (None: the one simulate would take) and
     ``chain_handover=False`` sends every value through scratch instead of handing chain links'
-    values on in registers (see :func:`_chain_child`)."""
+    values on in registers (see :func:`_chain_child`). ``integrator="eulerdamp"``: the
+    accelerations that step takes, (M + dt D)^-1 f (kernels/simd_step.py); the others: M^-1 f."""
     sim.warp()  # initialises Warp
     from warp_ep.kernels import get_simd_kernels
 
@@ -359,12 +362,13 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
     _set_tree_arrays(p, model, spring_mode, device, chain_handover=chain_handover)
     p.stiffness, p.damping = lanes(stiffness, (M, S)), lanes(damping, (M, S))
     p.spring_mode = {"muscle": 0, "joint": 1}[spring_mode]
+    p.dt = L.real(dt)
     x = S_.LaneState()
     x.q, x.qd, x.rest = lanes(q, (M, n)), lanes(qd, (M, n)), lanes(rest, (M, S))
-    s = _lane_scratch(K, groups, n, device)
+    s = _lane_scratch(K, groups, n, device, damping=integrator == "eulerdamp")
     if link_frame is None:
         link_frame = uses_link_frame(model, spring_mode, ground=ground)
-    step = K.step if link_frame else K.step_world
+    step = K.time_step(link_frame, integrator)
     sim.launch(step.accelerations, groups,
                [sim.upload_model(model, device, precision), p, x,
                 lane_contact(K, ground, model, M, device), s], device)
@@ -378,10 +382,12 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 SCRATCH_FILL: float | None = None
 
 
-def _lane_scratch(K, groups: int, n: int, device: str = "cpu", stages: bool = False):
+def _lane_scratch(K, groups: int, n: int, device: str = "cpu", stages: bool = False,
+                  damping: bool = False):
     """The LaneScratch of ``groups`` groups: [group, body, component] lanes for 3-vectors (3),
-    rotations (9) and inertias (21), [group, body] lanes for single numbers, and RK4's stage
-    arrays where ``stages`` (else 1 x 1). Not zeroed (see SCRATCH_FILL): at 65536 humanoids it
+    rotations (9) and inertias (21), [group, body] lanes for single numbers, RK4's stage
+    arrays where ``stages`` and eulerdamp's damping sums where ``damping`` (else 1 x 1). Not
+    zeroed (see SCRATCH_FILL): at 65536 humanoids it
     is 0.7 GB, whose zeroing took 0.34 s on the CPU."""
     L = K.lanes
     s = K.simd.LaneScratch()
@@ -395,4 +401,6 @@ def _lane_scratch(K, groups: int, n: int, device: str = "cpu", stages: bool = Fa
     for name in ("q_stage", "qd_stage", "sum_v", "sum_a"):
         shape = (groups, n) if stages else (1, 1)
         setattr(s, name, sim.instance_empty(shape, L.lane, device, fill=SCRATCH_FILL))
+    s.damping_h = sim.instance_empty((groups, n) if damping else (1, 1), L.lane, device,
+                                     fill=SCRATCH_FILL)
     return s

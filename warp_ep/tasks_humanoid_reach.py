@@ -29,7 +29,7 @@ _PARAMS = {
                         doc="right index fingertip target (x forward, y left, z up), m"),
     "duration": ParamSpec("duration", "float", 1.0, 1e-3, 60.0, doc="simulated time, s"),
     "dt": ParamSpec("dt", "float", 1e-3, 1e-5, 1e-2, doc="time step, s"),
-    "integrator": ParamSpec("integrator", "str", "euler", doc="euler or rk4"),
+    "integrator": ParamSpec("integrator", "str", "euler", doc="euler, rk4 or eulerdamp"),
 }
 
 

@@ -58,7 +58,7 @@ def _reach_params(via: bool) -> dict[str, ParamSpec]:
                              doc="initial posture, rad"),
         "duration": ParamSpec("duration", "float", 1.5, 1e-3, 60.0, doc="simulated time, s"),
         "dt": ParamSpec("dt", "float", 1e-3, 1e-5, 1e-2, doc="time step, s"),
-        "integrator": ParamSpec("integrator", "str", "euler", doc="euler or rk4"),
+        "integrator": ParamSpec("integrator", "str", "euler", doc="euler, rk4 or eulerdamp"),
         "rest_mode": ParamSpec("rest_mode", "str", "hold", doc="hold or kinematic"),
     }
     if via:

@@ -175,7 +175,7 @@ def parse_spec(raw: dict, *, base_dir=".", source: str = "") -> InferSpec:
         if duration < 2 * dt:
             raise InputError("model.duration", duration, f"must be at least two steps (2 x {dt})")
     record_every = _int(m.get("record_every", 10), "model.record_every", 1)
-    choices = {"integrator": ("euler", "rk4"), "precision": ("float32", "float64"),
+    choices = {"integrator": ("euler", "rk4", "eulerdamp"), "precision": ("float32", "float64"),
                "rest_mode": ("hold", "kinematic"), "spring_mode": ("muscle", "joint"),
                "ramp": RAMPS}
     defaults = {"integrator": "euler", "precision": "float32", "rest_mode": "hold",
