@@ -1,6 +1,7 @@
 """MuJoCo as the oracle: the exported MJCF, same springs and ramp, the same integrator in both
-(semi-implicit Euler, the engine's default, with MuJoCo's implicit damping off; and RK4); joint
-armature in both."""
+(semi-implicit Euler, the engine's default, with MuJoCo's implicit damping off; RK4; and the
+engine's "eulerdamp", against MuJoCo's implicitfast and against its Euler with eulerdamp on,
+the springs' damping moved onto the joints); joint armature in both."""
 
 from dataclasses import replace
 
@@ -11,6 +12,7 @@ pytest.importorskip("mujoco")
 
 from warp_ep import mujoco_ref, plan  # noqa: E402
 from warp_ep.batch import Batch, rest_lengths, simulate  # noqa: E402
+from warp_ep.errors import InputError  # noqa: E402
 from warp_ep.models import get_model  # noqa: E402
 
 ARM = get_model("arm3")
@@ -28,7 +30,12 @@ def random_reaches(N, seed):
 
 #: (integrator, precision) -> the largest joint-angle difference (rad) allowed after 1 s
 PARITY_TOLERANCE = {("euler", "float64"): 1e-9, ("euler", "float32"): 1e-3,
-                    ("rk4", "float64"): 1e-6, ("rk4", "float32"): 1e-3}
+                    ("rk4", "float64"): 1e-6, ("rk4", "float32"): 1e-3,
+                    ("eulerdamp", "float64"): 1e-9, ("eulerdamp", "float32"): 1e-3}
+#: the engine's integrator -> MuJoCo's with the same update (test_eulerdamp_matches_mujoco:
+#: MuJoCo's implicitfast solves the same (M + h B J^T J) qacc = f as "eulerdamp", J^T J being
+#: diagonal for springs that each span one joint)
+MUJOCO_INTEGRATOR = {"euler": "Euler", "rk4": "RK4", "eulerdamp": "implicitfast"}
 
 
 @pytest.mark.parametrize("integrator, precision", list(PARITY_TOLERANCE))
@@ -42,8 +49,8 @@ def test_arm3_matches_mujoco(integrator, precision):
     l_init = rest_lengths(ARM, batch.q_initial, K)
     l_ep = rest_lengths(ARM, ep_q, K)
     ref = mujoco_ref.simulate(ARM, batch.q_initial, batch.qd_initial, K, B, l_init, l_ep, T,
-                              steps=1000, dt=1e-3, integrator={"euler": "Euler", "rk4": "RK4"}[
-                                  integrator], record_every=10)
+                              steps=1000, dt=1e-3, integrator=MUJOCO_INTEGRATOR[integrator],
+                              record_every=10)
     assert np.abs(ref["q"][:, -1] - ref["q"][:, 0]).max() > 0.5  # the arm really moved
     err = np.abs(ours.q - ref["q"]).max()
     assert err < PARITY_TOLERANCE[integrator, precision], err
@@ -150,3 +157,92 @@ def test_armature_matches_mujoco_euler(name):
     bare, _ = engine_and_mujoco(replace(model, joint_armature=np.zeros(model.n_dof)), ep_q,
                                 K, B, T, "euler", integrator="Euler")
     assert np.abs(bare - ref).max() > 1e-4
+
+
+@pytest.mark.parametrize("name", list(PARITY_CASES))
+def test_eulerdamp_matches_mujoco(name):
+    """The engine's "eulerdamp" (float64, with armature) against MuJoCo, < 1e-9 rad over 1 s.
+
+    MuJoCo's eulerdamp flag (on by default) makes only *joint* damping (``dof_damping``)
+    implicit in its Euler integrator: the exported springs are spatial tendons with
+    ``damping`` = B, and their damping stays explicit with the flag on or off
+    (test_mujoco_eulerdamp_leaves_tendon_damping_explicit; MuJoCo 4.2). MuJoCo's Euler with
+    eulerdamp on against the exported model is therefore the engine's "euler", not its
+    "eulerdamp" (checked below). Two comparisons are valid:
+
+    * MuJoCo's Euler with eulerdamp on, each spring's damping moved onto its joint before
+      every step (``damping_on_joints``: a joint damping of B J^2, J = dl/dq at the step's
+      start posture, the same force -B J^2 qd), which eulerdamp then integrates implicitly;
+    * MuJoCo's implicitfast on the exported tendons, which solves (M + h B J^T J) qacc = f,
+      velocity-implicit in tendon damping too: J^T J is the engine's diagonal B r^2, every
+      spring spanning one joint.
+
+    Measured: 9e-16 rad (arm3) and 6e-11 (humanoid) against both; against MuJoCo's Euler with
+    eulerdamp on and the tendons as exported, 6e-3 and 1e-3 (which the engine's "euler"
+    matches to 7e-16 and 6e-11)."""
+    model, ep_q, K, B, T = PARITY_CASES[name]
+    ours, on_joints = engine_and_mujoco(model, ep_q, K, B, T, "eulerdamp", integrator="Euler",
+                                        eulerdamp=True, damping_on_joints=True)
+    assert np.abs(ours - on_joints).max() < 1e-9, np.abs(ours - on_joints).max()
+    _, implicitfast = engine_and_mujoco(model, ep_q, K, B, T, "eulerdamp",
+                                        integrator="implicitfast")
+    assert np.abs(ours - implicitfast).max() < 1e-9, np.abs(ours - implicitfast).max()
+    # MuJoCo's eulerdamp on the tendons as exported: the engine's explicit "euler" again
+    explicit, tendons = engine_and_mujoco(model, ep_q, K, B, T, "euler", integrator="Euler",
+                                          eulerdamp=True)
+    assert np.abs(explicit - tendons).max() < 1e-9
+    assert np.abs(ours - tendons).max() > 1e-4
+
+
+def test_mujoco_eulerdamp_leaves_tendon_damping_explicit():
+    """What MuJoCo's eulerdamp does, on one hinge (armature a) with one damped tendon (or joint
+    damping instead), one step from a moving state, velocity change against the closed forms
+    with f the smooth force (damping included): flag on or off, a damped tendon gives the
+    explicit f / (M + a); joint damping b with the flag on f / (M + a + h b); implicitfast
+    makes the tendon's damping implicit too, f / (M + a + h B J^2)."""
+    import mujoco
+
+    def step(tendon_damping, joint_damping, integrator, eulerdamp):
+        xml = f"""<mujoco><option timestep="0.001" integrator="{integrator}"/>
+          <worldbody><site name="a" pos="0.1 0 0.05"/>
+            <body><joint type="hinge" axis="0 1 0" damping="{joint_damping}" armature="0.01"/>
+              <inertial pos="0.2 0 0" mass="0.1" diaginertia="1e-4 1e-4 1e-4"/>
+              <site name="b" pos="0.3 0 0"/></body></worldbody>
+          <tendon><spatial stiffness="100" damping="{tendon_damping}" springlength="0.2 0.2">
+            <site site="a"/><site site="b"/></spatial></tendon></mujoco>"""
+        m = mujoco.MjModel.from_xml_string(xml)
+        d = mujoco.MjData(m)
+        if not eulerdamp:
+            m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+        d.qpos[0], d.qvel[0] = 0.3, 2.0
+        mujoco.mj_forward(m, d)
+        mass = np.asarray(d.M).ravel()[0]  # armature included
+        J = mujoco_ref.tendon_jacobian(m, d)[0, 0]
+        f, v0 = d.qfrc_smooth[0], d.qvel[0]
+        mujoco.mj_step(m, d)
+        return (d.qvel[0] - v0) / m.opt.timestep, f, mass, J, m.opt.timestep
+
+    B, b = 5.0, 0.5
+    for eulerdamp in (False, True):
+        qacc, f, mass, J, h = step(B, 0.0, "Euler", eulerdamp)
+        assert qacc == pytest.approx(f / mass, rel=1e-12)
+    qacc, f, mass, J, h = step(B, 0.0, "implicitfast", True)
+    assert qacc == pytest.approx(f / (mass + h * B * J * J), rel=1e-12)
+    assert abs(f / (mass + h * B * J * J) - f / mass) > 1e-3 * abs(f / mass)  # it differs
+    qacc, f, mass, J, h = step(0.0, b, "Euler", True)
+    assert qacc == pytest.approx(f / (mass + h * b), rel=1e-12)
+    qacc, f, mass, J, h = step(0.0, b, "Euler", False)
+    assert qacc == pytest.approx(f / mass, rel=1e-12)
+
+
+def test_mujoco_reference_refuses_options_it_cannot_honour():
+    args = (ARM.q_initial[None], np.zeros((1, 3)), np.full((1, 3), 1e4), np.full((1, 3), 100.0),
+            np.full((1, 3), 0.3), np.full((1, 3), 0.3), np.array([10]))
+    with pytest.raises(InputError, match="integrator"):
+        mujoco_ref.simulate(ARM, *args, steps=1, integrator="implicit")
+    with pytest.raises(InputError, match="eulerdamp"):
+        mujoco_ref.simulate(ARM, *args, steps=1, integrator="RK4", eulerdamp=True)
+    across = replace(ARM, spring_body_a=np.array([-1, -1, 1], dtype=np.int32))  # 2 joints
+    with pytest.raises(InputError, match="damping_on_joints"):
+        mujoco_ref.simulate(across, *args, steps=1, integrator="Euler", eulerdamp=True,
+                            damping_on_joints=True)

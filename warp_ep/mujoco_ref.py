@@ -120,18 +120,37 @@ def rest_length_ramp(l_init: np.ndarray, l_ep: np.ndarray, T: int, k: int) -> np
     return l_init + (l_ep - l_init) * min((k + 1) / T, 1.0)
 
 
+#: MuJoCo integrators :func:`simulate` runs: "Euler" (semi-implicit), "RK4", "implicitfast"
+SIMULATE_INTEGRATORS = ("Euler", "RK4", "implicitfast")
+
+
 def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
              dt: float = 1e-3, integrator: str = "RK4", record_every: int = 1,
-             gravity: bool = True) -> dict:
+             gravity: bool = True, eulerdamp: bool = False,
+             damping_on_joints: bool = False) -> dict:
     """Simulate N instances in MuJoCo, one after another, with ``mj_step``.
 
     q0, qd0: (N, n) initial state (warp_ep dof order); K, B, l_init, l_ep: (N, S) per-spring
     stiffness, damping, and first/last rest length; T_steps: (N,) ramp length in steps (>= 1).
     Before step k (k = 0 .. steps-1) every tendon's rest length is set to
     ``l_init + (l_ep - l_init) * min((k + 1) / T, 1)``. Frames are the initial state and the
-    state after every ``record_every``-th step. ``integrator`` "RK4" or "Euler" (semi-implicit,
-    with MuJoCo's implicit damping switched off, as the engine's Euler). Returns ``dict(t=(F,), q=(N, F, n), qd=(N, F, n))``
-    in warp_ep dof order, ``F = steps // record_every + 1``, ``t = frame * record_every * dt``.
+    state after every ``record_every``-th step. Returns ``dict(t=(F,), q=(N, F, n),
+    qd=(N, F, n))`` in warp_ep dof order, ``F = steps // record_every + 1``,
+    ``t = frame * record_every * dt``.
+
+    ``integrator``: "RK4"; "Euler", semi-implicit, with MuJoCo's eulerdamp flag off (the
+    engine's "euler") unless ``eulerdamp``; or "implicitfast" (velocity-implicit in the
+    passive damping forces, tendon damping included: M + h B J^T J).
+
+    MuJoCo's eulerdamp (its default, ``eulerdamp=True`` here) makes only the *joint* damping
+    (``dof_damping``) implicit, (M + h diag(dof_damping)) qacc = f; tendon damping stays
+    explicit under Euler with the flag on or off (measured on MuJoCo 4.2: one hinge, one damped
+    tendon, the same qacc either way; tests/test_mujoco_parity.py). ``damping_on_joints``
+    therefore moves the springs' damping onto the joints before every step: each tendon spans
+    one joint j (the builder's rule, checked), so its damping force -B J^T J qd is
+    -B J_j^2 qd_j, a joint damping of B J_j^2 at the step's start posture; the tendon keeps its
+    stiffness, and with ``eulerdamp`` MuJoCo integrates that damping implicitly, which is the
+    engine's "eulerdamp".
     """
     mujoco = _mujoco()
     n, S = model.n_dof, model.n_springs
@@ -154,13 +173,23 @@ def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
         raise InputError("steps", steps, "must be an integer >= 0")
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
         raise InputError("record_every", record_every, "must be an integer >= 1")
+    if integrator not in SIMULATE_INTEGRATORS:
+        raise InputError("integrator", integrator, f"must be one of {list(SIMULATE_INTEGRATORS)}")
+    if eulerdamp and integrator != "Euler":
+        raise InputError("eulerdamp", eulerdamp, 'is a flag of integrator "Euler" only')
+    if damping_on_joints:
+        if S and not np.array_equal(model.spring_body_a,
+                                    np.asarray(model.parent)[model.spring_body_b]):
+            raise InputError("damping_on_joints", True,
+                             f"needs every spring of {model.name!r} to join a body to its parent")
 
     mj_model, mj_data, qidx = load(model, dt=dt, integrator=integrator)
     didx = dof_addresses(mj_model, model)
     tids = tendon_ids(mj_model, model)
-    if integrator == "Euler":
+    if integrator == "Euler" and not eulerdamp:
         # the engine's Euler treats damping explicitly: MuJoCo's implicit damping off
         mj_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    spring_dof = didx[np.asarray(model.spring_dof)]  # MuJoCo's dof of each spring
     if not gravity:
         mj_model.opt.gravity[:] = 0.0
 
@@ -170,7 +199,7 @@ def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
     for b in range(N):
         mujoco.mj_resetData(mj_model, mj_data)
         mj_model.tendon_stiffness[tids] = K[b]
-        mj_model.tendon_damping[tids] = B[b]
+        mj_model.tendon_damping[tids] = 0.0 if damping_on_joints else B[b]
         mj_data.qpos[qidx] = q0[b]
         mj_data.qvel[didx] = qd0[b]
         q_out[b, 0], qd_out[b, 0] = q0[b], qd0[b]
@@ -178,6 +207,8 @@ def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
         for k in range(steps):
             mj_model.tendon_lengthspring[tids] = \
                 rest_length_ramp(l_init[b], l_ep[b], T, k)[:, None]
+            if damping_on_joints:
+                _damping_onto_joints(mj_model, mj_data, tids, spring_dof, B[b])
             mujoco.mj_step(mj_model, mj_data)
             if (k + 1) % record_every == 0:
                 q_out[b, frame] = mj_data.qpos[qidx]
@@ -185,6 +216,16 @@ def simulate(model: Model, q0, qd0, K, B, l_init, l_ep, T_steps, *, steps: int,
                 frame += 1
     t = np.arange(n_frames) * record_every * dt
     return {"t": t, "q": q_out, "qd": qd_out}
+
+
+def _damping_onto_joints(mj_model, mj_data, tids, spring_dof, B) -> None:
+    """dof_damping = sum of B_k J_k^2 over the springs k on each dof, J_k = d l_k / d q at the
+    current posture (simulate's ``damping_on_joints``)."""
+    mujoco = _mujoco()
+    mujoco.mj_fwdPosition(mj_model, mj_data)  # the tendon Jacobian at this qpos
+    J = tendon_jacobian(mj_model, mj_data)[tids, spring_dof]
+    mj_model.dof_damping[:] = 0.0
+    np.add.at(mj_model.dof_damping, spring_dof, B * J ** 2)
 
 
 # ---- mujoco.rollout: batched, multithreaded ------------------------------------------------
