@@ -69,35 +69,44 @@ SIMD_WIDTHS = (1, 8)
 
 
 @lru_cache(maxsize=None)
-def get_simd_kernels(width: int = 8, precision: str = "float32",
-                     objects: bool = False) -> SimpleNamespace:
-    """The lane path's algebra, structs and kernels for ``width`` lanes of ``precision``; the
-    same module compiles for the CPU and for CUDA. ``objects``: the kernels that also carry
-    the free cylinder and static boxes (simd_objects.py; Warp modules of their own)."""
+def _lanes(width: int, precision: str) -> SimpleNamespace:
+    """The lane algebra of one (width, precision), shared by every variant's kernels."""
+    return make_lanes(width, precision)
+
+
+@lru_cache(maxsize=None)
+def get_simd_kernels(width: int = 8, precision: str = "float32", objects: bool = False,
+                     integrator: str = "euler") -> SimpleNamespace:
+    """The engine's algebra, structs and kernels for ``width`` lanes of ``precision``; the same
+    modules compile for the CPU and for CUDA. ``objects``: the kernels that also carry the free
+    cylinder and static boxes (simd_objects.py); ``integrator``: "euler", "eulerdamp" or
+    "rk4", whose scratch arrays only its own kernels carry. Each variant is its own set of
+    Warp modules, compiled on first use."""
     if width not in SIMD_WIDTHS:
         raise ValueError(f"SIMD width must be one of {SIMD_WIDTHS}, got {width!r}")
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
-    lanes = make_lanes(width, precision)
+    lanes = _lanes(width, precision)
     scalar_kernels = get_kernels(precision)
     structs = scalar_kernels.structs
-    simd = make_simd(lanes, scalar_kernels, objects)
+    simd = make_simd(lanes, scalar_kernels, objects, integrator)
     frames = make_simd_frames(lanes, structs, simd)
 
     @lru_cache(maxsize=None)
     def build_time_step(link_frame: bool, integrator: str) -> SimpleNamespace:
         return make_simd_step(lanes, structs, simd, link_frame=link_frame, integrator=integrator)
 
-    def time_step(link_frame: bool = False, integrator: str = "euler") -> SimpleNamespace:
+    def time_step(link_frame: bool = False) -> SimpleNamespace:
         """The time step's kernels: at one lane per thread (CUDA) over the link-frame ABA where
         the model allows it (warp_ep/simd.py decides), else the world-frame one; each
         (frame, integrator) its own Warp module, compiled on first use. Built once per
         (frame, integrator) however the call names them: a second build would register a
         second set of the same kernels in the module."""
         link_frame = bool(link_frame) and width == 1 and not objects  # (objects: world poses)
-        return build_time_step(link_frame, integrator)
+        return build_time_step(link_frame, integrator)  # (the integrator K was built for)
 
-    return SimpleNamespace(width=width, precision=precision, objects=objects, lanes=lanes,
+    return SimpleNamespace(width=width, precision=precision, objects=objects,
+                           integrator=integrator, lanes=lanes,
                            simd=simd, gait=simd.gait, step=time_step(width == 1),
                            step_world=time_step(False), time_step=time_step, frames=frames)
 

@@ -55,10 +55,14 @@ from .simd_link import make_simd_link
 from .simd_objects import make_simd_objects
 
 
-def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> SimpleNamespace:
+def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False,
+              integrator: str = "euler") -> SimpleNamespace:
     """The lane dynamics over ``L`` with the posture kernels ``K`` of the same precision (their
     model struct; with ``objects``, their cylinder and box structs and contact laws,
-    simd_objects.py, in a Warp module of its own)."""
+    simd_objects.py), for the time steps of ``integrator`` (RK4's stage arrays and
+    eulerdamp's damping sums are fields of the scratch only in their own variants, so that
+    the Euler kernels' structs carry nothing they do not use). Each variant is a Warp module
+    of its own."""
     st = K.structs
     W = L.width
     real = L.real
@@ -66,7 +70,7 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
     ModelArrays = st.ModelArrays  # the model struct (kernels/structs.py), same precision
     # one Warp module per (width, precision); float32 keeps the plain name
     module = f"warp_ep_simd{W}" + ("" if L.precision == "float32" else "_" + L.precision) + \
-        ("_objects" if objects else "")
+        ("_objects" if objects else "") + ("" if integrator == "euler" else "_" + integrator)
 
     @wp.struct
     class LaneScratch:
@@ -93,14 +97,14 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
         f_f: L.Comp
         tau: wp.array2d(dtype=lane)  # generalised force at joint b (joint springs)
         qdd: wp.array2d(dtype=lane)
-        # "eulerdamp": h * sum of B (dl/dq_b)^2 over the springs at joint b, [group, body]
-        # (1 x 1 placeholder under the other integrators, which never touch it)
-        damping_h: wp.array2d(dtype=lane)
-        # RK4's stage state and weighted sums, [group, dof] (1 x 1 placeholders under Euler)
-        q_stage: wp.array2d(dtype=lane)
-        qd_stage: wp.array2d(dtype=lane)
-        sum_v: wp.array2d(dtype=lane)
-        sum_a: wp.array2d(dtype=lane)
+        if integrator == "eulerdamp":
+            # h * sum of B (dl/dq_b)^2 over the springs at joint b, [group, body]
+            damping_h: wp.array2d(dtype=lane)
+        if integrator == "rk4":  # the stage state and weighted sums, [group, dof]
+            q_stage: wp.array2d(dtype=lane)
+            qd_stage: wp.array2d(dtype=lane)
+            sum_v: wp.array2d(dtype=lane)
+            sum_a: wp.array2d(dtype=lane)
 
     @wp.func
     def world_point(g: int, body: int, point: L.vec3, s: LaneScratch):
@@ -632,4 +636,4 @@ def make_simd(L: SimpleNamespace, K: SimpleNamespace, objects: bool = False) -> 
                            dynamics=dynamics,
                            body_velocities=explicit.body_velocities, world_point=world_point,
                            body_momentum=body_momentum, gait=gait, objects=lane_objects,
-                           module=module)
+                           integrator=integrator, module=module)

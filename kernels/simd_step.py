@@ -80,16 +80,18 @@ def make_simd_step(L: SimpleNamespace, st: SimpleNamespace, simd: SimpleNamespac
     at one lane ``simd.module + "_world"``) or, ``link_frame``, over the link-frame ABA
     (simd_link.py; one lane only, module ``simd.module``), integrating by semi-implicit Euler
     or, ``integrator="rk4"``, by classical RK4, or, ``"eulerdamp"``, by semi-implicit Euler
-    with linearly implicit damping (module name + ``"_rk4"`` or ``"_eulerdamp"``: the Euler
-    kernels' code stays exactly as measured)."""
+    with linearly implicit damping; ``simd`` built for that integrator (its scratch carries
+    the integrator's arrays; modules of their own, so the Euler kernels stay as measured)."""
     W = L.width
     if link_frame and W != 1:
         raise ValueError("the link-frame time step is built at one lane per thread only")
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
     rk4 = integrator == "rk4"
-    module = simd.module + ("_world" if W == 1 and not link_frame else "") + \
-        ("" if integrator == "euler" else "_" + integrator)
+    if integrator != simd.integrator:
+        raise ValueError(f"the {integrator} time step needs the lane dynamics built for it, "
+                         f"not for {simd.integrator}")
+    module = simd.module + ("_world" if W == 1 and not link_frame else "")
     # eulerdamp: the passes that also form h D (simd.make_dynamics); the same Euler update
     passes = simd.dynamics(integrator == "eulerdamp")
     dynamics = passes.link.forward_dynamics if link_frame else passes.forward_dynamics

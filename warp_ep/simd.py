@@ -78,7 +78,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     model, N = batch.model, len(batch)
     per_instance_boxes = instance_boxes(boxes, N)
     objects = cylinder is not None or any(len(b) for b in per_instance_boxes)
-    K = get_simd_kernels(width, precision, objects)
+    K = get_simd_kernels(width, precision, objects, integrator)
     L, S_ = K.lanes, K.simd
     real, np_real = L.real, NUMPY_REALS[precision]
     n, S, E = model.n_dof, model.n_springs, batch.ep_q.shape[1]
@@ -159,14 +159,13 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
             object_frames[name] = sim.instance_zeros(shape, real, device, fill=float("nan"))
             setattr(r, name, object_frames[name])
 
-    s = _lane_scratch(K, groups, n, device, stages=integrator == "rk4",
-                      damping=integrator == "eulerdamp")
+    s = _lane_scratch(K, groups, n, device)
 
     # at one lane per thread the link-frame ABA (kernels/simd_link.py) where nothing needs the
     # world pose during the step; the world-frame one otherwise (the same at 8 lanes)
     link = not objects and uses_link_frame(model, batch.spring_mode, ground=ground,
                                            fall_body=fall_body, gait=batch.gait)
-    step = K.time_step(link, integrator)
+    step = K.time_step(link)
     sim.launch(step.start, groups, [m, p, x, c, r, s], device)
     chunk = launch_steps or steps
     done = 0
@@ -347,7 +346,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
     from warp_ep.kernels import get_simd_kernels
 
     width = default_width(device, precision) if width is None else width
-    K = get_simd_kernels(width, precision)
+    K = get_simd_kernels(width, precision, integrator=integrator)
     L, S_ = K.lanes, K.simd
     q = np.atleast_2d(np.asarray(q, dtype=float))
     M, n = q.shape
@@ -365,10 +364,10 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
     p.dt = L.real(dt)
     x = S_.LaneState()
     x.q, x.qd, x.rest = lanes(q, (M, n)), lanes(qd, (M, n)), lanes(rest, (M, S))
-    s = _lane_scratch(K, groups, n, device, damping=integrator == "eulerdamp")
+    s = _lane_scratch(K, groups, n, device)
     if link_frame is None:
         link_frame = uses_link_frame(model, spring_mode, ground=ground)
-    step = K.time_step(link_frame, integrator)
+    step = K.time_step(link_frame)
     sim.launch(step.accelerations, groups,
                [sim.upload_model(model, device, precision), p, x,
                 lane_contact(K, ground, model, M, device), s], device)
@@ -382,13 +381,11 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
 SCRATCH_FILL: float | None = None
 
 
-def _lane_scratch(K, groups: int, n: int, device: str = "cpu", stages: bool = False,
-                  damping: bool = False):
+def _lane_scratch(K, groups: int, n: int, device: str = "cpu"):
     """The LaneScratch of ``groups`` groups: [group, body, component] lanes for 3-vectors (3),
-    rotations (9) and inertias (21), [group, body] lanes for single numbers, RK4's stage
-    arrays where ``stages`` and eulerdamp's damping sums where ``damping`` (else 1 x 1). Not
-    zeroed (see SCRATCH_FILL): at 65536 humanoids it
-    is 0.7 GB, whose zeroing took 0.34 s on the CPU."""
+    rotations (9) and inertias (21), [group, body] lanes for single numbers, and the arrays of
+    the integrator K was built for (RK4's stages, eulerdamp's damping sums). Not zeroed (see
+    SCRATCH_FILL): at 65536 humanoids it is 0.7 GB, whose zeroing took 0.34 s on the CPU."""
     L = K.lanes
     s = K.simd.LaneScratch()
     components = {"rot": 9, "art_inertia": 21, "d_inv": 0, "u": 0, "tau": 0, "qdd": 0}
@@ -398,9 +395,7 @@ def _lane_scratch(K, groups: int, n: int, device: str = "cpu", stages: bool = Fa
         k = components.get(name, 3)
         shape = (groups, n, k) if k else (groups, n)
         setattr(s, name, sim.instance_empty(shape, L.lane, device, fill=SCRATCH_FILL))
-    for name in ("q_stage", "qd_stage", "sum_v", "sum_a"):
-        shape = (groups, n) if stages else (1, 1)
-        setattr(s, name, sim.instance_empty(shape, L.lane, device, fill=SCRATCH_FILL))
-    s.damping_h = sim.instance_empty((groups, n) if damping else (1, 1), L.lane, device,
-                                     fill=SCRATCH_FILL)
+    extra = {"rk4": ("q_stage", "qd_stage", "sum_v", "sum_a"), "eulerdamp": ("damping_h",)}
+    for name in extra.get(K.integrator, ()):
+        setattr(s, name, sim.instance_empty((groups, n), L.lane, device, fill=SCRATCH_FILL))
     return s
