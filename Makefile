@@ -1,13 +1,14 @@
 # Two commands: `make run` (the main job on the CPU) and `make test` (the test suite).
-# Both create the virtual environment .venv on first use from pyproject.toml.
+# Both create the virtual environment .venv on first use from pyproject.toml, pinned to the
+# measured versions in constraints.txt.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-$(BIN)/.installed: pyproject.toml
+$(BIN)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[dev]"
+	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev]"
 	touch $@
 
 .PHONY: run test test-slow install

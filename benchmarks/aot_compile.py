@@ -29,6 +29,8 @@ def main():
     ap.add_argument("--max-registers", type=int, default=None,
                     help="register cap of both one-lane time steps (0: none; default: "
                          "kernels/simd_step.py's)")
+    ap.add_argument("--cuda-tests", action="store_true",
+                    help="also the modules the CUDA tests load (float64, the cylinder and boxes)")
     ap.add_argument("--check", action="store_true",
                     help="compile nothing: say which of these cubins CACHE_DIR lacks (exit 1 if any)")
     args = ap.parse_args()
@@ -45,10 +47,16 @@ def main():
 
     get_simd_kernels(1)  # builds (registers) the modules named below
     get_kernels("float32")
-
     names = ["warp_ep_simd1", "warp_ep_simd1_world", "warp_ep_simd1_frames",
              "warp_ep_statics_float32", "warp_ep_planning_float32"]
-    names = [n for n in names if n in user_modules]  # (_world: the world-frame one-lane time step)
+    if args.cuda_tests:  # also float64 and the cylinder's and boxes' kernels
+        for precision in ("float32", "float64"):
+            get_kernels(precision)
+            for objects in (False, True):
+                K = get_simd_kernels(1, precision, objects)
+                names += [K.simd.module, K.simd.module + "_world", K.simd.module + "_frames"]
+        names += ["warp_ep_statics_float64", "warp_ep_planning_float64"]
+    names = [n for n in dict.fromkeys(names) if n in user_modules]  # (link frame: not objects)
     if args.check:
         import os
         import sys
