@@ -7,15 +7,15 @@ launch per frame over all groups, with the lane kinematics of simd.py:
     E = sum_b ( 1/2 v_b . I_b v_b  +  1/2 a_b qd_b^2  -  m_b g . c_b )
         +  sum_k 1/2 K_k (l_k - l_r,k)^2
 
-(dynamics.mechanical_energy and springs.spring_energy over lanes: v_b the body's spatial
+(the mechanical energy of the model and its springs: v_b the body's spatial
 velocity, I_b its spatial inertia at the world origin, a_b its joint's armature, c_b its world
 centre of mass; l_k the
-spring's length, or the joint angle for joint springs), and the hand as kinematics.world_point
+spring's length, or the joint angle for joint springs), and the hand as the world position
 of the model's end-effector point. Frames of stopped lanes are NaN and stay NaN.
 
 The kernel lives in a Warp module of its own: a third caller of ``simd.forward_kinematics`` in
 the time step's module makes the compiler stop inlining it into the step, which costs every
-step about 10 % (docs/performance.md, "Walking on lanes").
+step about 10 %.
 """
 
 

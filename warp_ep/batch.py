@@ -295,12 +295,12 @@ def _check_run_options(duration, dt, integrator, record_every, device, precision
     sim.check_device(device)
 
 
-#: m, the floating origin's step along a planar base's forward slide (kernels/step.py)
+#: m, the floating origin's step along a planar base's forward slide (kernels/simd_step.py)
 RECENTRE_SPAN = 1.0
 
 
 def floating_origin_slide(model) -> int:
-    """The coordinate the step kernel keeps near 0 by moving the world origin (kernels/step.py):
+    """The coordinate the step kernel keeps near 0 by moving the world origin (kernels/simd_step.py):
     a slide joint on the world whose axis, in the world, is horizontal (the planar humanoid's
     ``base_x``); -1 if the model has none. Along such a slide the dynamics are invariant (flat
     ground, gravity normal to it), so only float32 round-off changes."""

@@ -212,7 +212,7 @@ def figure6_humanoid(out: Path) -> list[Path]:
 
 def figures_8_9(out: Path) -> list[Path]:
     """Fig. 8: the postures at the four EP switches of one gait cycle (the leg EPs are
-    state-dependent, kernels/gait.py); Fig. 9: the humanoid walking with the shipped defaults,
+    state-dependent, kernels/simd_gait.py); Fig. 9: the humanoid walking with the shipped defaults,
     two views."""
     from .render import strobe
     from .walk import run_walk

@@ -1,4 +1,4 @@
-"""Host side of the walking balance rule of ``kernels/gait.py``: the model's indices, the
+"""Host side of the walking balance rule of ``kernels/simd_gait.py``: the model's indices, the
 spring-length fits, and the per-instance targets and gains, as a :class:`GaitRule` that a
 :class:`warp_ep.batch.Batch` carries into the kernel."""
 

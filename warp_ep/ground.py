@@ -17,7 +17,7 @@ from .models import Model
 
 @dataclass(frozen=True)
 class Ground:
-    """The ground plane ``normal . x = offset`` and its contact law (see kernels/contacts.py):
+    """The ground plane ``normal . x = offset`` and its contact law (see kernels/simd_contacts.py):
     Hunt-Crossley stiffness (N/m^1.5) and damping (s/m), Coulomb friction coefficient, and the
     stiction spring (N/m) and damper (N s/m) that hold a contact below the friction cone."""
 

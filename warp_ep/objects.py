@@ -8,7 +8,7 @@ kernels' ``FreeBody`` and ``ObjectContact`` structs.
 
 Why per-capsule laws: the distal phalanges weigh 3-4 g, and a contact spring that suits the
 0.3 kg palm (or the 0.4 kg cylinder on the table) makes such a light body's explicit integration
-unstable at dt = 1 ms (the ground stiction spring of kernels/contacts.py did diverge there).
+unstable at dt = 1 ms (the ground stiction spring of kernels/simd_contacts.py did diverge there).
 Each capsule's springs are therefore set from a target frequency with the reduced mass
 ``m = m_body m_obj / (m_body + m_obj)`` of the pair (``m_obj`` a fixed nominal 0.4 kg, so that
 no instance's law depends on the rest of its batch): the normal spring's linearised stiffness

@@ -10,7 +10,7 @@ optional; ``Scene()`` is free space under gravity with no fall test::
     traj = simulate(batch, walkers, duration=5.0, dt=5e-4)
 
 Each piece is defined next to its physics and re-exported here, so that one import gives
-everything a scene is built from: :class:`Ground` (warp_ep/ground.py, kernels/contacts.py),
+everything a scene is built from: :class:`Ground` (warp_ep/ground.py, kernels/simd_contacts.py),
 :class:`Cylinder` and :class:`HandContact` (warp_ep/objects.py, kernels/free_body.py and
 kernels/object_contacts.py), :class:`SolidBox` and :class:`BoxContactLaw` (warp_ep/boxes.py,
 kernels/box_contacts.py).

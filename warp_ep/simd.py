@@ -69,7 +69,7 @@ def simulate_simd(batch, ep_rest, rest0, *, steps: int, dt: float, record_every:
     """Run the SIMD kernels; returns the Trajectory fields they produce (N instances):
     q, qd, hand, energy, contact_force (N, F, ...; those not in ``outputs`` with 0 frames and
     not copied off the device), status, ep_index, ramp_step, ep_start_step. ``width`` None:
-    the module's DEFAULT_WIDTH (tests/perf/simd_rate.py sets it); ``launch_steps`` steps per
+    the module's default_width; ``launch_steps`` steps per
     launch (None: all), ``on_launch(k)`` called after each."""
     wp = sim.warp()
     width = default_width(device, precision) if width is None else width

@@ -228,7 +228,7 @@ _MODEL_CACHE: dict = {}
 
 def child_flags(parent) -> tuple[np.ndarray, np.ndarray]:
     """Per body: whether any body has it as parent, and whether it is its parent's
-    highest-numbered child (the first the ABA's leaves-to-root pass reaches, kernels/dynamics.py).
+    highest-numbered child (the first the ABA's leaves-to-root pass reaches, kernels/simd.py).
     Bodies are numbered parents first (parent[b] < b)."""
     parent = np.asarray(parent, dtype=np.int64)
     n = len(parent)

@@ -1,5 +1,5 @@
 """Sweep task ``walk``: the planar humanoid walking with four EPs per cycle, state-dependent leg
-EPs (the balance rule of ``kernels/gait.py``) and a push-off (:mod:`warp_ep.walk`), scored for
+EPs (the balance rule of ``kernels/simd_gait.py``) and a push-off (:mod:`warp_ep.walk`), scored for
 stability and gait human-likeness."""
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ left leg lifts off (EP 0, for ``lift_time``), right stance while the left leg re
 until the left foot touches the ground (EP 1, at least ``min_swing_time``), then the same with
 the legs swapped (EPs 2, 3). EPs switch on phase time and foot contact. The leg and trunk EPs
 are state-dependent (the paper's "second category" of walking: place the foot, then set the
-leg EP): ``kernels/gait.py`` sets them every step from the balance rule
+leg EP): ``kernels/simd_gait.py`` sets them every step from the balance rule
 
 * swing thigh at the world angle ``swing_hip + c_d d + c_v v`` (d: centre of mass in front of
   the stance ankle, v: its forward speed), swing knee and ankle at per-phase angles;
@@ -119,7 +119,7 @@ def arm_eps(model: Model, v: dict) -> np.ndarray:
 
 
 def balance_targets(v: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Per-phase targets (N, 4, 7) and gains (N, 4) of the balance rule (kernels/gait.py)."""
+    """Per-phase targets (N, 4, 7) and gains (N, 4) of the balance rule (kernels/simd_gait.py)."""
     N = len(v["c_d"])
     target = np.zeros((N, N_EPS, 7))
     for e in range(N_EPS):

@@ -2,7 +2,7 @@
 
 Each generation simulates a population of walkers in one batch, scores each with
 :func:`gait_cost` (falling costs most; then the distance of speed, cadence and stance fraction
-from the human ranges of the issue, and the joint-angle RMSE against the normative curves),
+from the human ranges (docs/walking.md), and the joint-angle RMSE against the normative curves),
 and refits a diagonal Gaussian (in coordinates normalised to the search box) to the elite.
 Reproduce the shipped defaults: ``warp-ep walk-search`` (see docs/walking.md).
 """
@@ -39,7 +39,7 @@ INITIAL_GUESS = {
     "stance_knee": 5.0, "stance_ankle": 5.0, "torso_lean": 5.0, "pelvis_pitch": 5.0,
     "pelvis_gain": 1.0, "pelvis_damping": 0.0, "speed0": 0.8, "lean": 3.0,
 }
-#: the issue's human ranges (speed 0.8-1.6 m/s, cadence 90-130 steps/min, stance fraction
+#: human ranges (speed 0.8-1.6 m/s, cadence 90-130 steps/min, stance fraction
 #: 0.55-0.68), narrowed by a margin so that the found gait lies inside rather than on an edge;
 #: (low, high, scale of the penalty outside)
 TARGET_RANGES = {"speed": (0.95, 1.4, 0.2), "cadence": (95.0, 125.0, 20.0),
