@@ -9,8 +9,10 @@ along the world axis ``a = R_f joint_axis_i``:
 
 ``S_i`` is the joint's motion subspace as a world-frame spatial vector (see spatial.py).
 
-The CPU SIMD fast path repeats this kinematics over lanes of 8 instances (simd.py); a change
-here needs the same change there (tests/test_simd.py holds the two to each other).
+These are the kinematics of single postures, for the statics and the planner (rest lengths,
+gravity, the Eq. 3 gradient). The engine's kinematics during a simulation are simd.py's, over
+lanes; both follow these equations, and the tests hold each to the NumPy kinematics of
+warp_ep.models (tests/test_dynamics.py) or to MuJoCo (tests/test_mujoco_parity.py).
 """
 
 

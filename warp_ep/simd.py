@@ -336,7 +336,7 @@ def forward_dynamics_simd(model, q, qd, rest, stiffness, damping, *, spring_mode
                           precision: str = "float32", link_frame: bool | None = None,
                           chain_handover: bool = True, integrator: str = "euler",
                           dt: float = 1e-3) -> np.ndarray:
-    """Joint accelerations (M, n) by the lane ABA: batch.forward_dynamics on the SIMD path
+    """Joint accelerations (M, n) by the engine's ABA (batch.forward_dynamics calls this)
     (with ``ground``, anchors at the world origin, not moved). At one lane, ``link_frame``
     picks the link-frame or the world-frame kernel (None: the one simulate would take) and
     ``chain_handover=False`` sends every value through scratch instead of handing chain links'
